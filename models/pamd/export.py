@@ -13,7 +13,7 @@ from torch import nn
 from . import data
 from .configs import CONFIGS
 from .diffusion import alphas_cumprod
-from .nets import FEATURES, NDF_JOINTS, WINDOW
+from .nets import FEATURES, NDF_JOINTS, WINDOW, Attention
 from .skeleton import FRAME
 from .train import CKPT, Models, standing_frames
 
@@ -101,10 +101,15 @@ GRAPHS = {
 def export_all(cfg, m, state, out: Path):
     out.mkdir(parents=True, exist_ok=True)
     ex = example_inputs(cfg, m, state["height"])
-    for name, (cls, ins, outs, dyn) in GRAPHS.items():
-        g = cls(m).eval()
-        torch.onnx.export(g, tuple(ex[i] for i in ins), str(out / f"{name}.onnx"), input_names=ins,
-                          output_names=outs, opset_version=OPSET, dynamic_axes=dyn, do_constant_folding=True)
+    Attention.export_form = True
+    try:
+        for name, (cls, ins, outs, dyn) in GRAPHS.items():
+            g = cls(m).eval()
+            torch.onnx.export(g, tuple(ex[i] for i in ins), str(out / f"{name}.onnx"), input_names=ins,
+                              output_names=outs, opset_version=OPSET, dynamic_axes=dyn,
+                              do_constant_folding=True)
+    finally:
+        Attention.export_form = False
     ac = alphas_cumprod(cfg.T).astype(np.float32)
     np.save(out / "alphas_cumprod.npy", ac)
     lo = m.normaliser.lo.numpy()

@@ -32,7 +32,21 @@ def timestep_embedding(t: torch.Tensor, d: int) -> torch.Tensor:
     return torch.cat([torch.sin(a), torch.cos(a)], dim=-1)
 
 
+# Attention logits are clamped to this magnitude in the export form, where exp runs without
+# the per-row max: exp(60) summed over any window stays finite in f32 and exp(-60) is normal.
+LOGIT_CAP = 60.0
+
+
 class Attention(nn.Module):
+    """Multi-head attention of x over mem.
+
+    `export_form` (set by the exporter) writes softmax(s) v as (exp(s) [v | 1]) split into
+    numerator and denominator: the same value wherever |s| <= LOGIT_CAP, one matrix product
+    instead of a per-row max, sum and scale, which tract runs row by row and slowly.
+    """
+
+    export_form = False
+
     def __init__(self, d: int, heads: int):
         super().__init__()
         self.h, self.dk = heads, d // heads
@@ -44,8 +58,14 @@ class Attention(nn.Module):
         q = self.q(x).reshape(b, n, self.h, self.dk).transpose(1, 2)
         k = self.k(mem).reshape(b, m, self.h, self.dk).transpose(1, 2)
         v = self.v(mem).reshape(b, m, self.h, self.dk).transpose(1, 2)
-        a = torch.softmax(q @ k.transpose(-1, -2) * (1.0 / math.sqrt(self.dk)), dim=-1)
-        return self.o((a @ v).transpose(1, 2).reshape(b, n, d))
+        s = q @ k.transpose(-1, -2) * (1.0 / math.sqrt(self.dk))
+        if self.export_form:
+            e = torch.exp(torch.clamp(s, -LOGIT_CAP, LOGIT_CAP))
+            ev = e @ torch.cat([v, torch.ones_like(v[..., :1])], dim=-1)
+            out = ev[..., : self.dk] / ev[..., self.dk :]
+        else:
+            out = torch.softmax(s, dim=-1) @ v
+        return self.o(out.transpose(1, 2).reshape(b, n, d))
 
 
 class Block(nn.Module):

@@ -1,0 +1,108 @@
+//! Where a denoising step's time goes under tract: every node of the optimised denoiser
+//! timed over repeated runs, summed by operator kind and listed by node.
+//!
+//!     cargo run --release -p pamd --example profile_graph -- [MODEL_DIR] [RUNS]
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use tract_onnx::prelude::*;
+
+fn main() -> TractResult<()> {
+    let mut args = std::env::args().skip(1);
+    let dir = PathBuf::from(args.next().unwrap_or_else(|| "models/small".into()));
+    let runs: usize = args.next().map_or(Ok(50), |s| s.parse())?;
+    let shapes: [(&str, &[usize]); 5] = [
+        ("x_t", &[1, 150, 151]),
+        ("t", &[1]),
+        ("memory", &[1, 150, 128]),
+        ("standing", &[1, 151]),
+        ("guidance", &[1]),
+    ];
+    let mut model = tract_onnx::onnx().model_for_path(dir.join("denoiser_step.onnx"))?;
+    for (i, (_, shape)) in shapes.iter().enumerate() {
+        model.set_input_fact(i, f32::fact(*shape).into())?;
+    }
+    let typed = model.into_optimized()?;
+    if std::env::var_os("PAMD_PROFILE_SHOW").is_some() {
+        for node in typed.nodes() {
+            if node.op().name().contains("Softmax") {
+                println!(
+                    "{} {:?} out {:?}",
+                    node.name,
+                    node.op().info()?,
+                    node.outputs[0].fact
+                );
+            }
+        }
+    }
+    let plan = typed.into_runnable()?;
+    let mut state = plan.spawn()?;
+    let inputs = || -> TractResult<TVec<TValue>> {
+        shapes
+            .iter()
+            .map(|(name, shape)| {
+                let n: usize = shape.iter().product();
+                let v: Vec<f32> = match *name {
+                    "t" => vec![500.0],
+                    "guidance" => vec![2.0],
+                    _ => (0..n)
+                        .map(|i| ((i * 7919) % 997) as f32 / 997.0 - 0.5)
+                        .collect(),
+                };
+                Ok(Tensor::from_shape(shape, &v)?.into())
+            })
+            .collect()
+    };
+    for _ in 0..5 {
+        state.run(inputs()?)?;
+    }
+    let mut by_node: HashMap<usize, (String, String, Duration)> = HashMap::new();
+    let start = Instant::now();
+    for _ in 0..runs {
+        state.run_plan_with_eval(inputs()?, |ctx, op_state, node, input| {
+            let t = Instant::now();
+            let out = tract_onnx::tract_core::plan::eval(ctx, op_state, node, input);
+            let e = by_node.entry(node.id).or_insert_with(|| {
+                (
+                    node.op().name().to_string(),
+                    node.name.clone(),
+                    Duration::ZERO,
+                )
+            });
+            e.2 += t.elapsed();
+            out
+        })?;
+    }
+    let per_run = start.elapsed() / runs as u32;
+    let mut by_op: HashMap<String, (usize, Duration)> = HashMap::new();
+    for (op, _, d) in by_node.values() {
+        let e = by_op.entry(op.clone()).or_default();
+        e.0 += 1;
+        e.1 += *d;
+    }
+    let mut ops: Vec<_> = by_op.into_iter().collect();
+    ops.sort_by_key(|(_, (_, d))| std::cmp::Reverse(*d));
+    println!(
+        "denoiser step: {:.2} ms a run over {runs} runs (profiling on)",
+        per_run.as_secs_f64() * 1e3
+    );
+    println!("{:<28} {:>6} {:>10}", "operator", "nodes", "ms/run");
+    for (op, (n, d)) in &ops {
+        println!(
+            "{op:<28} {n:>6} {:>10.3}",
+            d.as_secs_f64() * 1e3 / runs as f64
+        );
+    }
+    let mut nodes: Vec<_> = by_node.into_values().collect();
+    nodes.sort_by_key(|(_, _, d)| std::cmp::Reverse(*d));
+    println!("\nslowest nodes");
+    for (op, name, d) in nodes.iter().take(25) {
+        println!(
+            "{:>8.3} ms  {op:<20} {name}",
+            d.as_secs_f64() * 1e3 / runs as f64
+        );
+    }
+    Ok(())
+}

@@ -46,10 +46,14 @@ def bas(music_beats, kin):
 
 
 def pfc(pos):
+    # EDGE's calc_physical_score: z up, the root's upward acceleration clamped at zero, the
+    # feet's horizontal (x, y) speed. Its 1/DT factors cancel in the max-normalisation.
     root_v = pos[1:, 0] - pos[:-1, 0]
-    root_a = np.linalg.norm(root_v[1:] - root_v[:-1], axis=-1)
+    root_a = root_v[1:] - root_v[:-1]
+    root_a[:, 2] = np.maximum(root_a[:, 2], 0)
+    root_a = np.linalg.norm(root_a, axis=-1)
     root_a = root_a / max(root_a.max(), 1e-8)
-    fv = np.linalg.norm(pos[2:, [7, 10, 8, 11]] - pos[1:-1, [7, 10, 8, 11]], axis=-1)
+    fv = np.linalg.norm(pos[2:, [7, 10, 8, 11], :2] - pos[1:-1, [7, 10, 8, 11], :2], axis=-1)
     left, right = fv[:, :2].min(1), fv[:, 2:].min(1)
     return float((left * right * root_a).mean() * 1e4)
 

@@ -9,11 +9,12 @@
 //! both relative to the pelvis); music beats come from the feature extractor's beat track.
 
 use glam::Vec3;
-use pamd::features::{BEAT, Extractor, FRAME_RATE, SAMPLE_RATE};
+use pamd::eval::bas::{beat_align_score, kinematic_beats};
+use pamd::features::{BEAT, Extractor, SAMPLE_RATE};
 use pamd::motion::io::{LoadOptions, load};
 use pamd::motion::{Fps, fk, resample};
 use pamd::retarget::human::HumanFrame;
-use pamd::retarget::measures::{beat_align_score, kinematic_beats, limb_error};
+use pamd::retarget::measures::limb_error;
 use pamd::retarget::robot_fk::{body_angles, elbow_axes, points};
 use pamd::retarget::{LegMode, Options, Retargeter};
 use std::path::PathBuf;
@@ -66,11 +67,7 @@ fn main() -> anyhow::Result<()> {
         let motion = resample::to_fps(&motion, Fps::CONTRACT);
         let samples = pamd::audio::load_mono(song, SAMPLE_RATE)?;
         let features = Extractor::new().offline(&samples)?;
-        let music: Vec<f64> = features
-            .events(BEAT.start)
-            .into_iter()
-            .map(|f| f as f64 / FRAME_RATE)
-            .collect();
+        let music: Vec<usize> = features.events(BEAT.start);
         let humans: Vec<HumanFrame> = motion
             .poses
             .iter()
@@ -84,7 +81,7 @@ fn main() -> anyhow::Result<()> {
                 g.positions.iter().map(|q| *q - g.positions[0]).collect()
             })
             .collect();
-        let human_bas = beat_align_score(&music, &kinematic_beats(&human_points, 30.0));
+        let human_bas = beat_align_score(&music, &kinematic_beats(&human_points));
         human_bas_total += human_bas;
         print!(
             "{:<12} {:>6} {:>7.3}",
@@ -117,7 +114,7 @@ fn main() -> anyhow::Result<()> {
                 robot_points.push(all);
             }
             let n = trajectory.frames().max(1) as f64;
-            let robot_bas = beat_align_score(&music, &kinematic_beats(&robot_points, 30.0));
+            let robot_bas = beat_align_score(&music, &kinematic_beats(&robot_points));
             print!(
                 " | {:>16} {:>6.1} {:>6.1} {:>7.3}",
                 "",

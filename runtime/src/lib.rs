@@ -12,13 +12,16 @@
 //! - [`retarget`]: SMPL motion onto a robot's joints, inside its limits;
 //! - [`playback`]: the fixed-rate output loop that plays a trajectory on a bus;
 //! - [`live`]: live mode's threads: music in, windows generated, frames to the output loop;
-//! - [`render`]: pictures of a dance and its robot (PNG, GIF, HTML).
+//! - [`render`]: pictures of a dance and its robot (PNG, GIF, HTML);
+//! - [`eval`]: how good a dance is (beat alignment, foot contact, diversity, plausibility) and
+//!   how well a robot played it.
 #![warn(missing_docs)]
 
 pub mod audio;
 pub mod beat;
 pub mod bus;
 pub mod cli;
+pub mod eval;
 pub mod features;
 pub mod live;
 pub mod model;

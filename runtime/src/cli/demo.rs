@@ -11,10 +11,10 @@ use crate::audio::clock::SystemClock;
 use crate::audio::file_source::{FileSource, PlaybackOptions};
 use crate::audio::groove::Groove;
 use crate::audio::live::LiveAudio;
+use crate::eval::bas::{beat_alignment, seconds_to_frames};
 use crate::live::{LiveConfig, LiveMode};
 use crate::motion::{Fps, Metadata, Motion, fk};
 use crate::playback::{EndReason, Hooks, PlayConfig, Player, Recording};
-use crate::retarget::measures::{beat_align_score, kinematic_beats};
 use crate::retarget::{Options, Retargeter};
 use anyhow::{Context, bail};
 use clap::Args;
@@ -91,9 +91,12 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     signal_hook::flag::register(signal_hook::consts::SIGINT, Arc::clone(&stop))
         .context("installing the Ctrl-C handler")?;
     let status_stop = Arc::new(AtomicBool::new(false));
-    let mut pipeline = crate::live::start(
+    let monitor = super::live::monitor(&dir, crate::live::PlausibilityMode::Count, None)?;
+    let threshold = monitor.as_ref().map(|m| m.threshold());
+    let mut pipeline = crate::live::start_monitored(
         audio,
         Box::new(windows),
+        monitor,
         robot.clone(),
         config,
         Instant::now(),
@@ -121,6 +124,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     status_stop.store(true, Ordering::Relaxed);
     let _ = status.join();
     let tempo = pipeline.stats.tempo();
+    let stats = Arc::clone(&pipeline.stats);
     let failure = pipeline.targets.failure().map(str::to_owned);
     let dance = pipeline.join();
     if let Some(why) = failure {
@@ -132,14 +136,13 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
 
     // Score: tempo, beat alignment of the generated dance, limits.
     let beats = groove.beat_times_s();
-    let points: Vec<Vec<Vec3>> = dance
-        .iter()
-        .map(|p| {
-            let g = fk::forward(p);
-            g.positions.iter().map(|q| *q - g.positions[0]).collect()
-        })
-        .collect();
-    let bas = beat_align_score(&beats, &kinematic_beats(&points, 30.0));
+    let points: Vec<[Vec3; crate::motion::skeleton::JOINTS]> =
+        dance.iter().map(fk::joint_positions).collect();
+    let bas = beat_alignment(
+        &points,
+        &seconds_to_frames(&beats, crate::features::FRAME_RATE),
+        crate::eval::dance::CHANCE_SEED,
+    );
     let mut outside = 0usize;
     for i in 0..recording.len() {
         for (g, joint) in recording.goal_row(i).iter().zip(&robot.joints) {
@@ -177,8 +180,10 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         pipeline_windows(&motion)
     );
     println!(
-        "beat alignment  BAS {bas:.3} against the groove's {} exact beats",
-        beats.len()
+        "beat alignment  BAS {:.3} against the groove's {} exact beats (chance {:.3}: the same beats at random offsets)",
+        bas.score,
+        beats.len(),
+        bas.chance
     );
     println!(
         "limits          {outside} goals outside the joint limits, {} ticks",
@@ -191,6 +196,14 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         report.wake_late_us.max,
         report.late_ticks
     );
+    if let Some(t) = threshold {
+        println!(
+            "plausibility    {} of {} generated frames past the pose prior's {:.3} rad",
+            stats.implausible_frames.load(Ordering::Relaxed),
+            stats.scored_frames.load(Ordering::Relaxed),
+            t.0
+        );
+    }
     println!("picture         {}", args.output.display());
     if outside > 0 {
         bail!("{outside} goals left the joint limits");

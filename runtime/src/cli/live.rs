@@ -6,9 +6,11 @@ use crate::audio::clock::SystemClock;
 use crate::audio::file_source::{FileSource, PlaybackOptions};
 use crate::audio::live::LiveAudio;
 use crate::audio::source::AudioSource;
-use crate::live::{LiveConfig, LiveMode, WindowGenerator};
+use crate::eval::plausibility::{PoseScorer, threshold_of};
+use crate::live::{LiveConfig, LiveMode, PlausibilityMode, PlausibilityMonitor, WindowGenerator};
 use crate::playback::{EndReason, Hooks, PlayConfig, PlayReport, Player, Recording};
 use crate::retarget::LegMode;
+use crate::units::Radians;
 use anyhow::{Context, bail};
 use clap::Args;
 use std::path::PathBuf;
@@ -60,6 +62,41 @@ pub struct LiveArgs {
     /// Seed of the sampler's noise.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Score generated frames with the pose prior: count those past the threshold, or also
+    /// pull them toward the last plausible pose before they reach the robot.
+    #[arg(long, value_enum, default_value_t = PlausibilityMode::Count)]
+    plausibility: PlausibilityMode,
+    /// Pose-prior distance past which a frame is implausible, radians (default: the
+    /// manifest's [pose_prior] threshold_rad, else the 99th percentile of real held-out
+    /// dance-with-melody poses; see `pamd::eval::plausibility`).
+    #[arg(long, value_name = "RAD")]
+    plausibility_threshold: Option<f32>,
+}
+
+/// The monitor the options ask for, with the pose prior of the model in `dir`.
+pub(super) fn monitor(
+    dir: &std::path::Path,
+    mode: PlausibilityMode,
+    threshold: Option<f32>,
+) -> anyhow::Result<Option<PlausibilityMonitor>> {
+    if let Some(t) = threshold
+        && !(t.is_finite() && t > 0.0)
+    {
+        bail!("--plausibility-threshold {t}: expected a positive number of radians");
+    }
+    if mode == PlausibilityMode::Off {
+        return Ok(None);
+    }
+    let manifest = crate::model::Manifest::load(dir)
+        .with_context(|| format!("loading the pose prior's manifest in {}", dir.display()))?;
+    let threshold = threshold.map_or_else(|| threshold_of(&manifest), Radians);
+    let scorer = PoseScorer::load(&manifest, crate::model::Threads(1))
+        .with_context(|| format!("loading the pose prior in {}", dir.display()))?;
+    Ok(Some(PlausibilityMonitor::new(
+        scorer,
+        threshold,
+        mode == PlausibilityMode::Pull,
+    )))
 }
 
 /// The audio source the options name.
@@ -93,11 +130,17 @@ pub fn run(args: LiveArgs) -> anyhow::Result<()> {
                     dir.display()
                 )
             })?;
-    run_with(args, Box::new(windows))
+    let monitor = monitor(&dir, args.plausibility, args.plausibility_threshold)?;
+    run_with(args, Box::new(windows), monitor)
 }
 
-/// Run `pamd live` with `generator` making the dance.
-pub fn run_with(args: LiveArgs, generator: Box<dyn WindowGenerator>) -> anyhow::Result<()> {
+/// Run `pamd live` with `generator` making the dance and `monitor`, if any, judging it.
+pub fn run_with(
+    args: LiveArgs,
+    generator: Box<dyn WindowGenerator>,
+    monitor: Option<PlausibilityMonitor>,
+) -> anyhow::Result<()> {
+    let threshold = monitor.as_ref().map(|m| m.threshold());
     if args.delay.is_nan() || args.delay < 2.5 {
         bail!(
             "--delay must be at least 2.5 s (a window needs 2.5 s of music beyond the frames it adds), got {}",
@@ -128,8 +171,15 @@ pub fn run_with(args: LiveArgs, generator: Box<dyn WindowGenerator>) -> anyhow::
         .map(|_| Recording::with_capacity(robot.joints.len(), 1800 * args.rate as usize));
     let player = Player::new(&robot, 600 * args.rate as usize);
     let status_stop = Arc::new(AtomicBool::new(false));
-    let mut pipeline = crate::live::start(audio, generator, robot.clone(), config, Instant::now())
-        .context("starting the live threads")?;
+    let mut pipeline = crate::live::start_monitored(
+        audio,
+        generator,
+        monitor,
+        robot.clone(),
+        config,
+        Instant::now(),
+    )
+    .context("starting the live threads")?;
     let status = crate::live::status::spawn(
         Arc::clone(&pipeline.stats),
         player.progress(),
@@ -148,6 +198,7 @@ pub fn run_with(args: LiveArgs, generator: Box<dyn WindowGenerator>) -> anyhow::
     status_stop.store(true, Ordering::Relaxed);
     let _ = status.join();
     let failure = pipeline.targets.failure().map(str::to_owned);
+    let stats = Arc::clone(&pipeline.stats);
     pipeline.join();
     eprintln!(
         "danced {:.1} s; held {} ticks waiting for generation; loop jitter p50 {:.0} µs p99 {:.0} µs max {:.0} µs",
@@ -157,6 +208,11 @@ pub fn run_with(args: LiveArgs, generator: Box<dyn WindowGenerator>) -> anyhow::
         report.wake_late_us.p99,
         report.wake_late_us.max
     );
+    if let Some(t) = threshold
+        && let Some(line) = crate::live::status::plausibility_summary(&stats, t.0)
+    {
+        eprintln!("{line}");
+    }
     if let (Some(path), Some(rec)) = (&args.record, &recording) {
         let source = args
             .input

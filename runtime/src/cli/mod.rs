@@ -4,6 +4,7 @@ mod audio_cmd;
 mod bus_cmd;
 mod calibrate;
 mod demo;
+mod eval_cmd;
 mod features_cmd;
 mod generate;
 mod ids;
@@ -66,6 +67,9 @@ enum Command {
     Beats(features_cmd::BeatsArgs),
     /// Generate a dance for a whole song with the shipped model, to .npz.
     Generate(generate::GenerateArgs),
+    /// Score a dance against its song (BAS beside chance, PFC, diversity, plausibility), or
+    /// check a robot recording (limits, speed, tracking).
+    Eval(eval_cmd::EvalArgs),
 }
 
 /// Run the command line; the error chain is printed by `main`.
@@ -85,6 +89,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Features(args) => features_cmd::run_features(args),
         Command::Beats(args) => features_cmd::run_beats(args),
         Command::Generate(args) => generate::run(args),
+        Command::Eval(args) => eval_cmd::run(args),
         Command::Models => {
             println!(
                 "{:<12} {:<5} {:>6} {:>11} {:>10} {:>9}",

@@ -10,7 +10,9 @@ pub mod generator;
 pub mod hops;
 pub mod lookahead;
 pub mod pipeline;
+pub mod plausibility;
 pub mod status;
 
 pub use generator::{GenerateError, WindowGenerator};
-pub use pipeline::{LiveConfig, LiveMode, LivePipeline, LiveStats, start};
+pub use pipeline::{LiveConfig, LiveMode, LivePipeline, LiveStats, start, start_monitored};
+pub use plausibility::{PlausibilityMode, PlausibilityMonitor};

@@ -5,6 +5,7 @@
 use super::generator::{GenerateError, WindowGenerator};
 use super::hops::{HOP_SLOTS, Hop, HopBuffer, HopMessage};
 use super::lookahead::extend_by_bars;
+use super::plausibility::PlausibilityMonitor;
 use crate::audio::live::{LiveAudio, LiveEvent};
 use crate::features::StreamingExtractor;
 use crate::features::{FRAME_RATE, FeatureRow};
@@ -71,6 +72,12 @@ pub struct LiveStats {
     pub last_generation_us: AtomicU64,
     /// Time between the last hop's arrival and when it was due, ms, + 1e6 (negative = late).
     pub headroom_ms_offset: AtomicU64,
+    /// Frames the plausibility monitor scored.
+    pub scored_frames: AtomicU64,
+    /// Frames past the pose prior's threshold, as generated.
+    pub implausible_frames: AtomicU64,
+    /// Of those, frames pulled toward the last plausible pose.
+    pub pulled_frames: AtomicU64,
 }
 
 impl LiveStats {
@@ -130,6 +137,19 @@ pub fn start(
     config: LiveConfig,
     started: Instant,
 ) -> std::io::Result<LivePipeline> {
+    start_monitored(audio, generator, None, robot, config, started)
+}
+
+/// [`start`], with `monitor` scoring (and maybe pulling) each window's new frames in the
+/// generation thread before they are retargeted.
+pub fn start_monitored(
+    audio: LiveAudio,
+    generator: Box<dyn WindowGenerator>,
+    monitor: Option<PlausibilityMonitor>,
+    robot: Robot,
+    config: LiveConfig,
+    started: Instant,
+) -> std::io::Result<LivePipeline> {
     let stats = Arc::new(LiveStats::default());
     let chunk = 512;
     let (audio_rx, audio_thread) = audio.spawn(chunk, 256, Duration::from_millis(5))?;
@@ -153,6 +173,7 @@ pub fn start(
         .spawn(move || {
             let mut g = Generation {
                 generator,
+                monitor,
                 robot,
                 config,
                 stats: s,
@@ -228,6 +249,7 @@ fn features_thread(
 
 struct Generation {
     generator: Box<dyn WindowGenerator>,
+    monitor: Option<PlausibilityMonitor>,
     robot: Robot,
     config: LiveConfig,
     stats: Arc<LiveStats>,
@@ -286,7 +308,7 @@ impl Generation {
             let period = self.stats.tempo().map(|bpm| 60.0 / bpm * FRAME_RATE);
             extend_by_bars(&mut features, window, period);
             let keep = if k == 0 { &[][..] } else { &previous[hop..] };
-            let poses = match self.generator.generate(&features, keep) {
+            let mut poses = match self.generator.generate(&features, keep) {
                 Ok(p) if p.len() == window => p,
                 Ok(p) => {
                     let e = GenerateError::Shape {
@@ -302,6 +324,24 @@ impl Generation {
                 }
             };
             let from = if k == 0 { 0 } else { hop };
+            if let Some(monitor) = &mut self.monitor {
+                match monitor.check(&mut poses[from..]) {
+                    Ok(v) => {
+                        let s = &self.stats;
+                        s.scored_frames
+                            .fetch_add(v.scored as u64, Ordering::Relaxed);
+                        s.implausible_frames
+                            .fetch_add(v.implausible as u64, Ordering::Relaxed);
+                        s.pulled_frames
+                            .fetch_add(v.pulled as u64, Ordering::Relaxed);
+                    }
+                    Err(e) => {
+                        let why = format!("plausibility monitor: {e}");
+                        let _ = hops_tx.send(HopMessage::Done(Some(why)));
+                        return;
+                    }
+                }
+            }
             let fresh: Vec<HumanFrame> = poses[from..]
                 .iter()
                 .map(|p| HumanFrame::from_globals(&fk::forward(p)))

@@ -22,8 +22,18 @@ pub fn line(stats: &LiveStats, progress: &LoopProgress, mode: LiveMode, delay_s:
     let headroom = stats
         .headroom_s()
         .map_or("headroom -".to_string(), |h| format!("headroom {h:+.2} s"));
+    let scored = stats.scored_frames.load(Ordering::Relaxed);
+    let plausibility = if scored == 0 {
+        String::new()
+    } else {
+        format!(
+            " | implausible {}/{scored} (pulled {})",
+            stats.implausible_frames.load(Ordering::Relaxed),
+            stats.pulled_frames.load(Ordering::Relaxed)
+        )
+    };
     format!(
-        "{tempo} | beats {} (conf {conf:.2}) | {latency} | {headroom} | windows {} ({:.0} ms) | jitter {} µs (max {:.1} ms) | held {}",
+        "{tempo} | beats {} (conf {conf:.2}) | {latency} | {headroom} | windows {} ({:.0} ms) | jitter {} µs (max {:.1} ms) | held {}{plausibility}",
         stats.beats.load(Ordering::Relaxed),
         stats.windows.load(Ordering::Relaxed),
         stats.last_generation_us.load(Ordering::Relaxed) as f64 / 1000.0,
@@ -31,6 +41,18 @@ pub fn line(stats: &LiveStats, progress: &LoopProgress, mode: LiveMode, delay_s:
         progress.max_late_us.load(Ordering::Relaxed) as f64 / 1000.0,
         progress.held_ticks.load(Ordering::Relaxed),
     )
+}
+
+/// The monitor's totals for the closing summary; `None` when nothing was scored.
+pub fn plausibility_summary(stats: &LiveStats, threshold_rad: f32) -> Option<String> {
+    let scored = stats.scored_frames.load(Ordering::Relaxed);
+    (scored > 0).then(|| {
+        format!(
+            "plausibility: {} of {scored} generated frames past the pose prior's {threshold_rad:.3} rad ({} pulled toward the last plausible pose)",
+            stats.implausible_frames.load(Ordering::Relaxed),
+            stats.pulled_frames.load(Ordering::Relaxed)
+        )
+    })
 }
 
 /// Print the status line every half second until `stop` is set.

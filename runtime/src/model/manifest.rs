@@ -127,6 +127,14 @@ pub enum RootXy {
     Absolute,
 }
 
+/// The manifest's optional `[pose_prior]` table: the distance past which a pose counts
+/// as implausible.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct PosePriorSpec {
+    /// Threshold on the prior's distance, radians (mean geodesic).
+    pub threshold_rad: f32,
+}
+
 /// The parsed manifest, with the folder it came from.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 pub struct Manifest {
@@ -150,6 +158,9 @@ pub struct Manifest {
     pub defaults: Defaults,
     /// The ONNX graphs.
     pub graphs: Graphs,
+    /// How the pose prior's distances are judged, where the manifest says.
+    #[serde(default)]
+    pub pose_prior: Option<PosePriorSpec>,
     /// The folder holding the manifest; every file is relative to it.
     #[serde(skip)]
     pub dir: PathBuf,

@@ -24,7 +24,7 @@ pub use batch::{BatchShapeError, WindowBatch};
 pub use denoiser::Denoiser;
 pub use encoder::{MusicEncoder, MusicTokens};
 pub use error::ModelError;
-pub use manifest::{Manifest, RootXy, Tables};
+pub use manifest::{Manifest, PosePriorSpec, RootXy, Tables};
 pub use normalise::MinMax;
 pub use onnx::Threads;
 pub use pose_prior::{PRIOR_JOINTS, PosePrior};

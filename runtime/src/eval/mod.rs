@@ -1,0 +1,20 @@
+//! Quality of a dance and of its playback, for `pamd eval` and live mode's monitor.
+//!
+//! One file a metric: [`bas`] (beat alignment and its chance level), [`pfc`] (EDGE's foot
+//! contact), [`diversity`], [`plausibility`] (the pose prior's distances), [`tracking`] (a
+//! robot recording against its limits and goals); [`dance`] runs them all on one dance.
+//! The numbers match `models/pamd/evaluate.py` (runtime/tests/eval_parity.rs checks them on
+//! fixtures it wrote).
+
+pub mod bas;
+pub mod dance;
+pub mod diversity;
+pub mod error;
+pub mod pfc;
+pub mod plausibility;
+pub mod tracking;
+
+pub use dance::{DanceReport, evaluate, song_beats};
+pub use error::EvalError;
+pub use plausibility::{Plausibility, PoseScorer};
+pub use tracking::{RobotRecording, TrackingReport};

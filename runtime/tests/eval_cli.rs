@@ -153,6 +153,7 @@ fn a_recording_shows_its_violations_and_tracking_error() {
     assert_eq!(j["ticks"], 10);
     assert_eq!(j["goals_outside_limits"], 1);
     assert_eq!(j["steps_too_fast"], 2, "into and out of the leap: {j}");
+    assert_eq!(j["steps_too_fast_nominal"], 2, "{j}");
     let group = |name: &str| {
         j["tracking_deg"]
             .as_array()
@@ -221,7 +222,7 @@ fn bad_input_is_named() {
         stderr(&o)
     );
 
-    let o = eval(&[d, "--music", w, "--plausibility-threshold", "-1"]);
+    let o = eval(&[d, "--music", w, "--plausibility-threshold=-1"]);
     assert!(!o.status.success() && stderr(&o).contains("plausibility-threshold"));
 
     let other = dir.join("other.npz");

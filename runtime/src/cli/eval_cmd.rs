@@ -156,7 +156,7 @@ fn print_dance(args: &EvalArgs, song: &Path, r: &DanceReport, trimmed: bool) {
     );
     match &r.plausibility {
         Some(p) => println!(
-            "plausibility  mean {:.3}  p95 {:.3}  max {:.3} rad; {} of {} frames past {:.3} rad",
+            "plausibility  mean {:.4}  p95 {:.4}  max {:.4} rad; {} of {} frames past {:.4} rad",
             p.mean.0, p.p95.0, p.max.0, p.past_threshold, p.frames, p.threshold.0
         ),
         None => println!("plausibility  - (no pose prior)"),
@@ -220,12 +220,17 @@ fn print_recording(args: &EvalArgs, robot: &str, r: &TrackingReport) {
         r.goals_outside_limits
     );
     println!(
-        "velocity      {} goal steps faster than the joint's velocity limit{}",
+        "velocity      {} goal steps faster than the joint's velocity limit over the time between sends{}",
         r.steps_too_fast,
         r.fastest_joint
             .as_ref()
             .map_or(String::new(), |(j, n)| format!(" (most: {j}, {n})"))
     );
+    if let Some(n) = r.steps_too_fast_nominal {
+        println!(
+            "              {n} over the loop's nominal period (the trajectory itself, apart from loop jitter)"
+        );
+    }
     println!("tracking      present vs goal, degrees:");
     println!(
         "  {:<6} {:>8} {:>7} {:>7} {:>7}",
@@ -250,6 +255,7 @@ fn recording_json(args: &EvalArgs, robot: &str, r: &TrackingReport) -> serde_jso
         "ticks": r.ticks,
         "goals_outside_limits": r.goals_outside_limits,
         "steps_too_fast": r.steps_too_fast,
+        "steps_too_fast_nominal": r.steps_too_fast_nominal,
         "tracking_deg": r.groups.iter().map(|g| json!({
             "group": g.group.name(),
             "samples": g.samples,

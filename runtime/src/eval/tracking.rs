@@ -30,6 +30,8 @@ pub struct RobotRecording {
     pub robot: Option<String>,
     /// The joint names in `meta`, if any.
     pub joint_names: Vec<String>,
+    /// The output loop's rate in `meta`, Hz, if any.
+    pub rate_hz: Option<f64>,
 }
 
 /// Whether an archive is a robot recording rather than a dance.
@@ -93,9 +95,9 @@ pub fn read_recording(path: &Path) -> Result<RobotRecording, EvalError> {
             format!("t[{i}] = {} after t[{}] = {}", t_s[i], i - 1, t_s[i - 1]),
         ));
     }
-    let (robot, joint_names) = match archive.get("meta") {
+    let (robot, joint_names, rate_hz) = match archive.get("meta") {
         Ok(meta) => parse_meta(path, meta.bytes())?,
-        Err(_) => (None, Vec::new()),
+        Err(_) => (None, Vec::new(), None),
     };
     Ok(RobotRecording {
         path: path.into(),
@@ -106,10 +108,13 @@ pub fn read_recording(path: &Path) -> Result<RobotRecording, EvalError> {
         present_rad: matrix("present_rad")?,
         robot,
         joint_names,
+        rate_hz,
     })
 }
 
-fn parse_meta(path: &Path, bytes: &[u8]) -> Result<(Option<String>, Vec<String>), EvalError> {
+type Meta = (Option<String>, Vec<String>, Option<f64>);
+
+fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, EvalError> {
     let bad = |got: String| field(path, "meta", "UTF-8 JSON with robot and joints".into(), got);
     let value: serde_json::Value = serde_json::from_slice(bytes).map_err(|e| bad(e.to_string()))?;
     let robot = value
@@ -125,7 +130,11 @@ fn parse_meta(path: &Path, bytes: &[u8]) -> Result<(Option<String>, Vec<String>)
                 .collect()
         })
         .unwrap_or_default();
-    Ok((robot, joints))
+    let rate = value
+        .get("rate_hz")
+        .and_then(|r| r.as_f64())
+        .filter(|r| r.is_finite() && *r > 0.0);
+    Ok((robot, joints, rate))
 }
 
 /// The joint groups tracking error is reported by.
@@ -195,9 +204,12 @@ pub struct TrackingReport {
     pub ticks: usize,
     /// Goal values outside their joint's tick limits, over all rows and joints.
     pub goals_outside_limits: usize,
-    /// Consecutive goal pairs moving a joint faster than its velocity limit (one tick of
-    /// rounding allowed).
+    /// Consecutive goal pairs moving a joint faster than its velocity limit over the time
+    /// measured between them (one tick of rounding allowed): what the servos were sent.
     pub steps_too_fast: usize,
+    /// The same over the loop's nominal period (`meta.rate_hz`): steps the trajectory itself
+    /// asked for, apart from loop jitter; `None` without a rate.
+    pub steps_too_fast_nominal: Option<usize>,
     /// The joint with the most too-fast steps, and its count.
     pub fastest_joint: Option<(String, usize)>,
     /// Present vs goal, per group present on the robot.
@@ -246,14 +258,18 @@ pub fn check(rec: &RobotRecording, robot: &Robot) -> Result<TrackingReport, Eval
         }
     }
     let mut fast = vec![0usize; n];
+    let mut nominal = 0;
     for i in 1..rows {
         let dt = f64::from(rec.t_s[i] - rec.t_s[i - 1]);
         for (j, joint) in robot.joints.iter().enumerate() {
             let step = f64::from((rec.goal_rad[i * n + j] - rec.goal_rad[(i - 1) * n + j]).abs());
-            let limit = f64::from(joint.max_velocity.to_radians_per_second().0) * dt;
+            let speed = f64::from(joint.max_velocity.to_radians_per_second().0);
             let tick = std::f64::consts::TAU / f64::from(joint.model.position.ticks_per_rev());
-            if step > limit + tick {
+            if step > speed * dt + tick {
                 fast[j] += 1;
+            }
+            if rec.rate_hz.is_some_and(|r| step > speed / r + tick) {
+                nominal += 1;
             }
         }
     }
@@ -292,6 +308,7 @@ pub fn check(rec: &RobotRecording, robot: &Robot) -> Result<TrackingReport, Eval
         ticks: rows,
         goals_outside_limits: outside,
         steps_too_fast: fast.iter().sum(),
+        steps_too_fast_nominal: rec.rate_hz.map(|_| nominal),
         fastest_joint,
         groups,
     })

@@ -121,4 +121,23 @@ mod tests {
         assert_eq!(quantile(&[1.0, 3.0], 0.5), Some(2.0));
         assert_eq!(summarise(&[], Radians(1.0)), None);
     }
+
+    #[test]
+    fn the_manifest_threshold_wins_over_the_default() {
+        let text = std::fs::read_to_string(crate::model::default_dir().join("manifest.toml"))
+            .expect("the shipped manifest");
+        let dir = std::env::temp_dir().join(format!("pamd-prior-threshold-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        std::fs::write(dir.join("manifest.toml"), &text).expect("write");
+        let plain = Manifest::load(&dir).expect("manifest");
+        assert_eq!(threshold_of(&plain), DEFAULT_THRESHOLD);
+        std::fs::write(
+            dir.join("manifest.toml"),
+            format!("{text}\n[pose_prior]\nthreshold_rad = 0.05\n"),
+        )
+        .expect("write");
+        let with = Manifest::load(&dir).expect("manifest with [pose_prior]");
+        assert_eq!(threshold_of(&with), Radians(0.05));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -1,0 +1,163 @@
+//! The plausibility monitor inside live mode: a generator that twists the body into a
+//! pose nobody makes once a window; the generation thread scores every new frame with the
+//! shipped pose prior, counts the twisted ones for the status line and, with pull, replaces
+//! them before they are retargeted, so the dance that was played has none.
+
+#![allow(clippy::unwrap_used)] // a test: a failed step should fail loudly
+
+use glam::{Quat, Vec3};
+use pamd::audio::clock::SystemClock;
+use pamd::audio::file_source::{FileSource, PlaybackOptions};
+use pamd::audio::groove::Groove;
+use pamd::audio::live::LiveAudio;
+use pamd::bus::sim::SimTransport;
+use pamd::bus::{BusConfig, ProtocolBus};
+use pamd::eval::plausibility::PoseScorer;
+use pamd::features::FeatureRow;
+use pamd::live::{GenerateError, LiveConfig, LiveMode, PlausibilityMonitor, WindowGenerator};
+use pamd::model::{Manifest, Threads, default_dir};
+use pamd::motion::Pose;
+use pamd::playback::{EndReason, Hooks, PlayConfig, Player, SimWallClock};
+use pamd::units::Radians;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// The frame of each window that is twisted.
+const TWISTED_AT: usize = 120;
+
+fn calm() -> Pose {
+    let mut p = Pose::standing();
+    p.rotations[16] = Quat::from_rotation_z(-1.2);
+    p.rotations[17] = Quat::from_rotation_z(1.2);
+    p
+}
+
+/// Hips, knees, shoulders and elbows turned 170° about the vertical.
+fn twisted() -> Pose {
+    let mut p = calm();
+    for j in [1, 2, 4, 5, 16, 17, 18, 19] {
+        p.rotations[j] = Quat::from_axis_angle(Vec3::Y, 170f32.to_radians());
+    }
+    p
+}
+
+/// Calm poses, but frame [`TWISTED_AT`] of every window twisted.
+struct OneTwist;
+
+impl WindowGenerator for OneTwist {
+    fn window_frames(&self) -> usize {
+        150
+    }
+
+    fn generate(
+        &mut self,
+        features: &[FeatureRow],
+        keep: &[Pose],
+    ) -> Result<Vec<Pose>, GenerateError> {
+        let mut out: Vec<Pose> = keep.to_vec();
+        out.extend(
+            (keep.len()..features.len()).map(|i| if i == TWISTED_AT { twisted() } else { calm() }),
+        );
+        Ok(out)
+    }
+}
+
+#[test]
+fn twisted_frames_are_counted_and_pulled_before_the_robot() {
+    let manifest = match Manifest::load(&default_dir()) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("skipping: no shipped model ({e})");
+            return;
+        }
+    };
+    let mut scorer = PoseScorer::load(&manifest, Threads::ONE).unwrap();
+    let mut d = Vec::new();
+    scorer.score(&[calm(), twisted()], &mut d).unwrap();
+    assert!(d[1].0 > 4.0 * d[0].0, "the prior tells them apart: {d:?}");
+    let threshold = Radians((d[0].0 * d[1].0).sqrt());
+    let monitor = PlausibilityMonitor::new(scorer, threshold, true);
+
+    let groove = Groove {
+        bpm: 120.0,
+        bars: 4,
+        rate_hz: 22_050,
+    };
+    let source = FileSource::spawn(
+        "groove".into(),
+        groove.render(),
+        groove.rate_hz,
+        SystemClock::new(),
+        PlaybackOptions::default(),
+    );
+    let audio = LiveAudio::new(Box::new(source)).unwrap();
+    let robot = pamd::robot::load("op3").unwrap();
+    let config = LiveConfig {
+        mode: LiveMode::Lookahead,
+        ..LiveConfig::default()
+    };
+    let mut pipeline = pamd::live::start_monitored(
+        audio,
+        Box::new(OneTwist),
+        Some(monitor),
+        robot.clone(),
+        config,
+        Instant::now(),
+    )
+    .unwrap();
+    let mut bus = ProtocolBus::new(
+        SimTransport::new(robot.sim_bus().unwrap()),
+        BusConfig::new(robot.protocol),
+    );
+    robot.apply_goal_limits(&mut bus).unwrap();
+    let stop = AtomicBool::new(false);
+    let player = Player::new(&robot, 3000);
+    let progress = player.progress();
+    let report = player
+        .run(
+            &mut bus,
+            &mut SimWallClock::start(),
+            &mut pipeline.targets,
+            &PlayConfig::default(),
+            Hooks {
+                stop: &stop,
+                record: None,
+                on_dance_start: None,
+            },
+        )
+        .unwrap();
+    assert_eq!(
+        report.ended,
+        EndReason::Finished,
+        "{:?}",
+        pipeline.targets.failure()
+    );
+
+    let stats = std::sync::Arc::clone(&pipeline.stats);
+    let windows = stats.windows.load(Ordering::Relaxed);
+    // Window 0 delivers frames 0..150, each later one its second half, 75..150: the twist
+    // at 120 is new in every window.
+    assert!(windows >= 2, "{windows} windows");
+    assert_eq!(stats.implausible_frames.load(Ordering::Relaxed), windows);
+    assert_eq!(stats.pulled_frames.load(Ordering::Relaxed), windows);
+    assert_eq!(
+        stats.scored_frames.load(Ordering::Relaxed),
+        150 + 75 * (windows - 1)
+    );
+    let line = pamd::live::status::line(&stats, &progress, LiveMode::Lookahead, 0.0);
+    assert!(line.contains(&format!("implausible {windows}/")), "{line}");
+    let summary = pamd::live::status::plausibility_summary(&stats, threshold.0).unwrap();
+    assert!(summary.contains(&format!("{windows} of")), "{summary}");
+
+    let dance = pipeline.join();
+    assert_eq!(dance.len() as u64, 150 + 75 * (windows - 1));
+    assert!(
+        dance.iter().all(|p| *p != twisted()),
+        "no twisted frame reached the output"
+    );
+    let k = TWISTED_AT;
+    assert!(
+        dance[k].rotations[4].angle_between(calm().rotations[4]) < 170f32.to_radians() * 0.8,
+        "frame {k} was pulled toward the calm pose"
+    );
+}

@@ -170,6 +170,20 @@ fn a_recording_shows_its_violations_and_tracking_error() {
         "{arms}"
     );
     assert!(group("legs")["max"].as_f64().expect("max") < 1e-3);
+    assert!(j["bas"].is_null(), "no song, no BAS: {j}");
+    let wav = dir.join("clicks.wav");
+    song(&wav, 2.0);
+    let with_song = json(&eval(&[
+        p,
+        "--record",
+        "--json",
+        "--music",
+        wav.to_str().expect("path"),
+    ]));
+    let bas = with_song["bas"]
+        .as_f64()
+        .expect("the robot's BAS against the song");
+    assert!((0.0..=1.0).contains(&bas), "{with_song}");
     let table = eval(&[p, "--record"]);
     assert!(table.status.success(), "{}", stderr(&table));
     assert!(String::from_utf8_lossy(&table.stdout).contains("goals outside the joint limits"));

@@ -2,8 +2,9 @@
 //! level, PFC, diversity, plausibility), or how well a robot played one (limits, speed,
 //! tracking), as a table or JSON.
 
-use crate::eval::dance::{DanceReport, evaluate, song_beats};
+use crate::eval::dance::{CHANCE_SEED, DanceReport, evaluate, song_beats};
 use crate::eval::plausibility::{PoseScorer, threshold_of};
+use crate::eval::robot_beats::robot_alignment;
 use crate::eval::tracking::{TrackingReport, check, is_recording, read_recording};
 use crate::model::{Manifest, Threads, default_dir};
 use crate::motion::io::{LoadOptions, load, npz};
@@ -22,7 +23,8 @@ pub struct EvalArgs {
     /// The dance (.npz from `pamd generate`, or any motion file `pamd motion` reads), or with
     /// `--record` a robot recording from `pamd play/live --record`.
     dance: PathBuf,
-    /// The song the dance is scored against (its beats come from the feature extractor).
+    /// The song the dance is scored against (its beats come from the feature extractor);
+    /// with `--record`, optional: the robot's dance phase is scored against it.
     #[arg(long, required_unless_present = "record")]
     music: Option<PathBuf>,
     /// DANCE is a robot recording: check it against the robot's limits and goals.
@@ -198,13 +200,29 @@ fn run_recording(args: &EvalArgs) -> anyhow::Result<()> {
     };
     let robot = crate::robot::load(&name).with_context(|| format!("loading robot '{name}'"))?;
     let report = check(&rec, &robot)?;
+    let beats = match &args.music {
+        Some(song) => {
+            let (beats, _) = song_beats(song)
+                .with_context(|| format!("finding the beats of {}", song.display()))?;
+            Some(robot_alignment(&rec, &robot, &beats, CHANCE_SEED)?)
+        }
+        None => None,
+    };
     if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&recording_json(args, &robot.name, &report))?
-        );
+        let mut j = recording_json(args, &robot.name, &report);
+        if let Some(b) = &beats {
+            j["bas"] = json!(b.score);
+            j["bas_chance"] = json!(b.chance);
+        }
+        println!("{}", serde_json::to_string_pretty(&j)?);
     } else {
         print_recording(args, &robot.name, &report);
+        if let Some(b) = &beats {
+            println!(
+                "BAS (robot)   {:.3}   chance {:.3}; the robot's own kinematics in the dance phase, tick k at song time k / rate",
+                b.score, b.chance
+            );
+        }
     }
     Ok(())
 }

@@ -18,6 +18,8 @@ pub struct RobotRecording {
     pub path: PathBuf,
     /// Seconds since the output loop started, a row a tick.
     pub t_s: Vec<f32>,
+    /// Loop phase of each row (0 soft start, 1 dance, 2 to rest); all 1 where not recorded.
+    pub phase: Vec<u8>,
     /// Servos a row.
     pub joints: usize,
     /// Goal ticks, rows × joints.
@@ -95,6 +97,20 @@ pub fn read_recording(path: &Path) -> Result<RobotRecording, EvalError> {
             format!("t[{i}] = {} after t[{}] = {}", t_s[i], i - 1, t_s[i - 1]),
         ));
     }
+    let phase = if archive.has("phase") {
+        let p = archive.get("phase")?;
+        if p.shape != [rows] {
+            return Err(field(
+                path,
+                "phase",
+                format!("shape ({rows},) to match 't'"),
+                format!("{:?}", p.shape),
+            ));
+        }
+        p.to_f32().iter().map(|&v| v as u8).collect()
+    } else {
+        vec![1; rows]
+    };
     let (robot, joint_names, rate_hz) = match archive.get("meta") {
         Ok(meta) => parse_meta(path, meta.bytes())?,
         Err(_) => (None, Vec::new(), None),
@@ -102,6 +118,7 @@ pub fn read_recording(path: &Path) -> Result<RobotRecording, EvalError> {
     Ok(RobotRecording {
         path: path.into(),
         t_s,
+        phase,
         joints,
         goal_ticks: goal.to_f32(),
         goal_rad: matrix("goal_rad")?,

@@ -149,3 +149,30 @@ fn bad_input_is_a_clear_error_naming_the_file() {
         assert!(!stderr.contains("panicked"), "{stderr}");
     }
 }
+
+/// `pamd beats SONG | head -0`: a reader that closes the pipe ends the command quietly
+/// (SIGPIPE), never with a panic from `println!`.
+#[test]
+fn a_closed_pipe_ends_the_command_without_a_panic() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    let wav = temp("pipe.wav");
+    clicks_wav(&wav);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pamd"))
+        .args(["beats", wav.to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run pamd");
+    // Closed before the song is even decoded, so the first line already meets a closed pipe.
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("wait for pamd");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(
+        out.status.signal(),
+        Some(libc::SIGPIPE),
+        "{:?} {stderr}",
+        out.status
+    );
+}

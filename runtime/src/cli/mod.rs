@@ -72,6 +72,21 @@ enum Command {
     Eval(eval_cmd::EvalArgs),
 }
 
+impl Cli {
+    /// Whether this command talks to servos (and so must never be cut short by a signal).
+    pub fn drives_servos(&self) -> bool {
+        matches!(
+            self.command,
+            Command::Bus(_)
+                | Command::SimBus(_)
+                | Command::Demo(_)
+                | Command::Play(_)
+                | Command::Live(_)
+                | Command::Calibrate(_)
+        )
+    }
+}
+
 /// Run the command line; the error chain is printed by `main`.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {

@@ -27,7 +27,7 @@ class MusicGraph(nn.Module):
         self.m = m
 
     def forward(self, features):
-        return self.m.music(self.m.norm_features(features))
+        return self.m.denoiser.memory_kv(self.m.music(self.m.norm_features(features)))
 
 
 class StepGraph(nn.Module):
@@ -36,7 +36,7 @@ class StepGraph(nn.Module):
         self.m = m
 
     def forward(self, x_t, t, memory, standing, guidance):
-        return self.m.denoiser.guided(x_t, t, memory, standing, guidance)
+        return self.m.denoiser.guided_kv(x_t, t, memory, standing, guidance)
 
 
 class RefinerGraph(nn.Module):
@@ -74,12 +74,17 @@ def example_inputs(cfg, m, height, seed=0):
         "features": torch.randn(1, WINDOW, FEATURES, generator=g) * 5,
         "x_t": torch.randn(1, WINDOW, FRAME, generator=g),
         "t": torch.tensor([500.0]),
-        "memory": torch.randn(1, WINDOW, cfg.d_model, generator=g),
+        "memory": torch.randn(1, WINDOW, memory_width(cfg), generator=g),
         "standing": stand,
         "guidance": torch.tensor([cfg.guidance]),
         "x0": torch.rand(1, WINDOW, FRAME, generator=g) * 2 - 1,
         "quats": torch.nn.functional.normalize(torch.randn(8, NDF_JOINTS, 4, generator=g), dim=-1),
     }
+
+
+def memory_width(cfg):
+    """Floats a frame of music memory: every denoiser block's cross-attention keys and values."""
+    return 2 * cfg.layers * cfg.d_model
 
 
 def default_first():
@@ -129,6 +134,7 @@ def arr(v):
 
 def write_manifest(cfg, state, out: Path):
     d = cfg.d_model
+    mw = memory_width(cfg)
     feat_layout = "\n".join(f'  {{ name = "{n}", width = {w} }},' for n, w in FEATURE_LAYOUT)
     text = f'''# PAMD model manifest: what the runtime needs to run the ONNX graphs in this folder.
 # Shapes: fixed integers, or a name for a dynamic axis. Tensors are float32.
@@ -194,7 +200,9 @@ music_layers = {cfg.music_layers}
 file = "music_encoder.onnx"
 once_per = "window"
 inputs = [ {{ name = "features", shape = [1, {WINDOW}, 35], note = "raw pamd features" }} ]
-outputs = [ {{ name = "memory", shape = [1, {WINDOW}, {d}] }} ]
+# memory: the music tokens' cross-attention keys and values for every denoiser block,
+# [k_0 | v_0 | k_1 | v_1 | ...], {cfg.layers} blocks x 2 x d_model; once a window, not a step.
+outputs = [ {{ name = "memory", shape = [1, {WINDOW}, {mw}] }} ]
 
 [graphs.denoiser_step]
 file = "denoiser_step.onnx"
@@ -204,7 +212,7 @@ once_per = "denoising step"
 inputs = [
   {{ name = "x_t", shape = [1, {WINDOW}, {FRAME}], note = "normalised noisy window" }},
   {{ name = "t", shape = [1], note = "timestep in [0, T), as float32" }},
-  {{ name = "memory", shape = [1, {WINDOW}, {d}], note = "music_encoder output" }},
+  {{ name = "memory", shape = [1, {WINDOW}, {mw}], note = "music_encoder output" }},
   {{ name = "standing", shape = [1, {FRAME}], note = "normalised standing pose (PMG)" }},
   {{ name = "guidance", shape = [1], note = "classifier-free guidance weight w" }},
 ]

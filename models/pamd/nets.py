@@ -53,11 +53,15 @@ class Attention(nn.Module):
         self.q, self.k, self.v, self.o = (nn.Linear(d, d) for _ in range(4))
 
     def forward(self, x, mem):
+        return self.attend(x, self.k(mem), self.v(mem))
+
+    def attend(self, x, keys, values):
+        """Attention of x over already projected keys and values (b, m, d)."""
         b, n, d = x.shape
-        m = mem.shape[1]
+        m = keys.shape[1]
         q = self.q(x).reshape(b, n, self.h, self.dk).transpose(1, 2)
-        k = self.k(mem).reshape(b, m, self.h, self.dk).transpose(1, 2)
-        v = self.v(mem).reshape(b, m, self.h, self.dk).transpose(1, 2)
+        k = keys.reshape(b, m, self.h, self.dk).transpose(1, 2)
+        v = values.reshape(b, m, self.h, self.dk).transpose(1, 2)
         s = q @ k.transpose(-1, -2) * (1.0 / math.sqrt(self.dk))
         if self.export_form:
             e = torch.exp(torch.clamp(s, -LOGIT_CAP, LOGIT_CAP))
@@ -82,10 +86,12 @@ class Block(nn.Module):
         self.film = nn.Linear(d, 2 * d) if film else None
 
     def forward(self, x, mem=None, temb=None):
+        """`mem`: the cross-attention memory tokens, or their (keys, values) projected already."""
         h = self.n1(x)
         x = x + self.sa(h, h)
         if self.cross:
-            x = x + self.ca(self.n2(x), mem)
+            h = self.n2(x)
+            x = x + (self.ca.attend(h, *mem) if isinstance(mem, tuple) else self.ca(h, mem))
         h = self.n3(x)
         if self.film is not None:
             scale, shift = self.film(temb)[:, None].chunk(2, dim=-1)
@@ -145,6 +151,33 @@ class Denoiser(nn.Module):
         for blk in self.blocks:
             h = blk(h, cond, temb)
         return self.out(self.norm(h))
+
+    def memory_kv(self, memory):
+        """Every block's cross-attention keys and values of the music tokens, (B, 150, 2 L d):
+        [k_0 | v_0 | k_1 | v_1 | ...]. Fixed for a window, so the runtime computes them once
+        (in the music encoder graph) instead of at every denoising step."""
+        return torch.cat([p(memory) for blk in self.blocks for p in (blk.ca.k, blk.ca.v)], dim=-1)
+
+    def forward_kv(self, x, t, memory_kv, standing):
+        """`forward` with the music tokens' keys and values from `memory_kv`: the same value."""
+        b = x.shape[0]
+        temb = self.time(timestep_embedding(t, self.d))
+        extra = torch.cat([self.time_tokens(temb).reshape(b, 2, self.d), self.stand(standing)[:, None]], dim=1)
+        h = self.inp(x) + self.pe
+        for i, blk in enumerate(self.blocks):
+            k, v = memory_kv[..., 2 * i * self.d:(2 * i + 1) * self.d], memory_kv[..., (2 * i + 1) * self.d:(2 * i + 2) * self.d]
+            kv = (torch.cat([k, blk.ca.k(extra)], dim=1), torch.cat([v, blk.ca.v(extra)], dim=1))
+            h = blk(h, kv, temb)
+        return self.out(self.norm(h))
+
+    def guided_kv(self, x, t, memory_kv, standing, w):
+        """`guided` over `memory_kv`; the null memory's keys and values are constants of the graph."""
+        b = x.shape[0]
+        null = self.memory_kv(self.null_memory).expand(b, -1, -1)
+        out = self.forward_kv(torch.cat([x, x]), torch.cat([t, t]), torch.cat([memory_kv, null]),
+                              torch.cat([standing, standing]))
+        cond, unc = out[:b], out[b:]
+        return unc + w.reshape(-1, 1, 1) * (cond - unc)
 
     def guided(self, x, t, memory, standing, w):
         """Classifier-free guidance over a batch of two: uncond + w (cond - uncond)."""

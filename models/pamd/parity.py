@@ -51,12 +51,15 @@ def reference(cfg, m, sessions, out: Path, height):
     ac = alphas_cumprod(cfg.T)
     w = np.array([cfg.guidance], dtype=np.float32)
     with torch.no_grad():
-        memory = m.music(m.norm_features(torch.from_numpy(feats))).numpy()
+        # The reference runs the training-time path (softmax, keys projected inside every
+        # step); the exported graphs' memory is the keys and values the runtime passes on.
+        tokens = m.music(m.norm_features(torch.from_numpy(feats)))
+        memory = m.denoiser.memory_kv(tokens).numpy()
         ts = ddim_timesteps(cfg.T, REFERENCE_STEPS)
         x = torch.from_numpy(noise)
         step_x0 = None
         for i, t in enumerate(ts):
-            x0 = m.denoiser.guided(x, torch.tensor([float(t)]), torch.from_numpy(memory),
+            x0 = m.denoiser.guided(x, torch.tensor([float(t)]), tokens,
                                    torch.from_numpy(standing), torch.from_numpy(w))
             if i == 0:
                 step_x0 = x0.numpy()

@@ -13,16 +13,17 @@ fn main() -> TractResult<()> {
     let mut args = std::env::args().skip(1);
     let dir = PathBuf::from(args.next().unwrap_or_else(|| "models/small".into()));
     let runs: usize = args.next().map_or(Ok(50), |s| s.parse())?;
-    let shapes: [(&str, &[usize]); 5] = [
-        ("x_t", &[1, 150, 151]),
-        ("t", &[1]),
-        ("memory", &[1, 150, 128]),
-        ("standing", &[1, 151]),
-        ("guidance", &[1]),
-    ];
+    let manifest = pamd::model::Manifest::load(&dir)?;
+    let shapes: Vec<(String, Vec<usize>)> = manifest
+        .graphs
+        .denoiser_step
+        .inputs
+        .iter()
+        .map(|spec| (spec.name.clone(), spec.concrete(1)))
+        .collect();
     let mut model = tract_onnx::onnx().model_for_path(dir.join("denoiser_step.onnx"))?;
     for (i, (_, shape)) in shapes.iter().enumerate() {
-        model.set_input_fact(i, f32::fact(*shape).into())?;
+        model.set_input_fact(i, f32::fact(shape).into())?;
     }
     let typed = model.into_optimized()?;
     if std::env::var_os("PAMD_PROFILE_SHOW").is_some() {
@@ -44,7 +45,7 @@ fn main() -> TractResult<()> {
             .iter()
             .map(|(name, shape)| {
                 let n: usize = shape.iter().product();
-                let v: Vec<f32> = match *name {
+                let v: Vec<f32> = match name.as_str() {
                     "t" => vec![500.0],
                     "guidance" => vec![2.0],
                     _ => (0..n)

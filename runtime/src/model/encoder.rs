@@ -1,6 +1,7 @@
 //! The music encoder: a window of raw `pamd features` (35 a frame; the graph normalises them
-//! itself) to the memory the denoiser attends to. The memory does not change over the
-//! denoising steps, so it runs once per window.
+//! itself) to the memory the denoiser attends to: the music tokens already projected to every
+//! denoiser block's cross-attention keys and values (the manifest's `memory` note). The memory
+//! does not change over the denoising steps, so it runs once per window.
 
 use super::batch::WindowBatch;
 use super::chunks::Chunks;
@@ -51,7 +52,7 @@ impl MusicEncoder {
         })
     }
 
-    /// Floats of memory per frame (the model width).
+    /// Floats of memory per frame (for the shipped graphs, blocks x 2 x model width).
     pub fn width(&self) -> usize {
         self.width
     }

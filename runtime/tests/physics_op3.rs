@@ -5,7 +5,9 @@
 //! the shipped OP3 configuration (stance legs), records the goals, and requires the check to
 //! report no fall. The control case writes a recording that tips the robot over (both
 //! ankles snap to 40 degrees of plantar flexion) and requires the check to report the fall,
-//! so the dance cases cannot pass with a check that never sees one.
+//! so the dance cases cannot pass with a check that never sees one. The generated case renders
+//! a short mma groove with fluidsynth, dances it with the shipped model (`pamd generate`), and
+//! plays and checks that dance the same way, so the generated path is covered too.
 //!
 //! The interpreter is `$PAMD_PHYSICS_PYTHON`, else `.venv-physics/bin/python` at the workspace
 //! root (`python3 -m venv .venv-physics && .venv-physics/bin/pip install -r
@@ -133,6 +135,79 @@ fn dance_t_2_stays_up() {
 #[test]
 fn dance_w_9_stays_up() {
     dance_stays_up("DANCE_W_9");
+}
+
+const SOUNDFONT: &str = "/usr/share/sounds/sf2/TimGM6mb.sf2";
+
+/// Whether mma, fluidsynth and the soundfont are there (a failure with `CI` set).
+fn groove_tools(test: &str) -> bool {
+    let runs = |cmd: &str, arg: &str| Command::new(cmd).arg(arg).output().is_ok();
+    if runs("mma", "-v") && runs("fluidsynth", "--version") && Path::new(SOUNDFONT).exists() {
+        return true;
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "{test}: CI is set but mma, fluidsynth or {SOUNDFONT} is missing"
+    );
+    eprintln!("skipping {test}: needs mma, fluidsynth and timgm6mb-soundfont");
+    false
+}
+
+/// A 5 s Trance groove at 138 BPM (the seed fixes mma's humanising), danced by the shipped
+/// model on the shipped OP3: it must stay up, within the torque limit, arms off the body.
+#[test]
+fn generated_groove_stays_up() {
+    let test = "physics_op3 generated_groove_stays_up";
+    if !groove_tools(test) {
+        return;
+    }
+    let (Some(python), Some(model)) = (
+        python(test),
+        common::shared_data("data/robots/robotis_op3/scene.xml", test),
+    ) else {
+        return;
+    };
+    let song = temp("trance.mma");
+    let bars = "1 C\n2 Am\n3 F\n4 G\n";
+    std::fs::write(
+        &song,
+        format!("RndSeed 7\nTempo 138\nGroove Trance\n{bars}"),
+    )
+    .unwrap();
+    let (mid, wav) = (song.with_extension("mid"), song.with_extension("wav"));
+    let run = |cmd: &mut Command| {
+        let out = cmd.output().unwrap();
+        assert!(
+            out.status.success(),
+            "{cmd:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    run(Command::new("mma").arg(&song).arg("-f").arg(&mid));
+    run(Command::new("fluidsynth")
+        .args(["-ni", "-F"])
+        .arg(&wav)
+        .args(["-r", "44100", SOUNDFONT])
+        .arg(&mid));
+    let dance = temp("trance.dance.npz");
+    run(Command::new(PAMD)
+        .arg("generate")
+        .arg(&wav)
+        .arg("-o")
+        .arg(&dance)
+        .args(["--length", "5"]));
+    let recording = temp("trance.rec.npz");
+    run(Command::new(PAMD)
+        .arg("play")
+        .arg(&dance)
+        .args(["--robot", "op3", "--sim", "--fast", "--record"])
+        .arg(&recording));
+    let (result, code) = check(&python, &model, &recording);
+    eprintln!("generated trance: {result}");
+    assert_eq!(result["fell"], false, "the generated groove fell: {result}");
+    assert_eq!(code, 0);
+    assert!(result["seconds"].as_f64().unwrap() > 5.0, "{result}");
+    assert!(result["peak_effort_nm"].as_f64().unwrap() <= 5.0 + 1e-6);
 }
 
 /// Standing straight for 0.5 s, then both ankles at 40 degrees plantar flexion: the robot

@@ -13,6 +13,9 @@ Usage:
   op3_check.py report R1.npz R2.npz ...           # table over many recordings
   op3_check.py play-report DANCE1.npz ... --pamd target/release/pamd [--legs stance]
                                                   # record each dance with pamd, then report
+  op3_check.py mma-report --pamd target/release/pamd [--keep DIR] [--seconds-of-music 30]
+                                                  # render mma grooves, generate a dance for
+                                                  # each with the shipped model, play, report
 
 Exit status: 0 when no recording fell, 1 when one did, 2 on bad input.
 """
@@ -471,8 +474,10 @@ def run_many(paths: list[str], args) -> list[Result]:
 def record(dances: list[str], args, folder: Path, robot: str) -> list[str]:
     """Play each dance with pamd on simulated servos and record what the servos were sent."""
     out = []
+    # A folder of their own: a dance and its recording share a stem.
+    (folder / "rec").mkdir(parents=True, exist_ok=True)
     for d in dances:
-        rec = folder / (Path(d).stem + ".npz")
+        rec = folder / "rec" / (Path(d).stem + ".npz")
         cmd = [
             args.pamd, "play", d, "--robot", robot, "--sim", "--fast",
             "--record", str(rec), "--trim-non-finite", "--legs", args.legs,
@@ -484,6 +489,54 @@ def record(dances: list[str], args, folder: Path, robot: str) -> list[str]:
             raise CheckError(f"{' '.join(cmd)} failed ({p.returncode}): {p.stderr.strip()}")
         out.append(str(rec))
     return out
+
+
+# mma grooves from 70 to 180 BPM in ten styles (the beat tracker's set, tests/python/beat_eval.py).
+MMA_GROOVES = [
+    ("Ballad", 72), ("SoftRock", 84), ("BossaNova", 96), ("8Beat", 108), ("R&B", 116),
+    ("Twist", 126), ("Trance", 138), ("Samba", 150), ("Polka", 164), ("Ska", 180),
+]
+SOUNDFONT = "/usr/share/sounds/sf2/TimGM6mb.sf2"
+
+
+def _run(cmd: list[str]) -> None:
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    if p.returncode != 0:
+        raise CheckError(f"{' '.join(cmd)} failed ({p.returncode}): {p.stderr.strip()[-2000:]}")
+
+
+def render_groove(style: str, bpm: int, seconds: float, folder: Path) -> Path:
+    """Render `seconds` (whole 4/4 bars) of an mma groove to a WAV with fluidsynth."""
+    if not Path(SOUNDFONT).exists():
+        raise CheckError(f"{SOUNDFONT}: no soundfont (apt install timgm6mb-soundfont)")
+    bars = max(1, math.ceil(seconds * bpm / 240.0))
+    chords = ["C", "Am", "F", "G"]
+    stem = f"mma_{style.replace('&', 'n').lower()}_{bpm}"
+    song = folder / f"{stem}.mma"
+    # A fixed seed: mma randomises timing and velocity, and the report must be repeatable.
+    song.write_text(
+        f"RndSeed 7\nTempo {bpm}\nGroove {style}\n"
+        + "".join(f"{i + 1} {chords[i % 4]}\n" for i in range(bars))
+    )
+    mid, wav = song.with_suffix(".mid"), song.with_suffix(".wav")
+    _run(["mma", str(song), "-f", str(mid)])
+    _run(["fluidsynth", "-ni", "-F", str(wav), "-r", "44100", SOUNDFONT, str(mid)])
+    return wav
+
+
+def mma_dances(args, folder: Path) -> list[str]:
+    """Render each groove, generate a dance for it with pamd, and return the dance files."""
+    dances = []
+    for style, bpm in MMA_GROOVES:
+        wav = render_groove(style, bpm, args.seconds_of_music, folder)
+        dance = wav.with_suffix(".npz")
+        if not (args.reuse and dance.exists()):
+            cmd = [args.pamd, "generate", str(wav), "-o", str(dance), "--seed", str(args.seed)]
+            if args.threads:
+                cmd += ["--threads", str(args.threads)]
+            _run(cmd)
+        dances.append(str(dance))
+    return dances
 
 
 def plot(r: Result, path: Path) -> None:
@@ -584,6 +637,14 @@ def main(argv=None) -> int:
     pr.add_argument("--pamd", default=str(REPO / "target/release/pamd"))
     pr.add_argument("--legs", default="stance", choices=["stance", "full"])
     pr.add_argument("--keep", help="folder to keep the recordings in")
+    mr = sub.add_parser("mma-report", help="render mma grooves, generate, play, report")
+    mr.add_argument("--pamd", default=str(REPO / "target/release/pamd"))
+    mr.add_argument("--legs", default="stance", choices=["stance", "full"])
+    mr.add_argument("--keep", help="folder to keep grooves, dances and recordings in")
+    mr.add_argument("--reuse", action="store_true", help="with --keep: reuse dances generated before")
+    mr.add_argument("--seconds-of-music", type=float, default=30.0, help="length of each groove")
+    mr.add_argument("--seed", type=int, default=0, help="pamd generate's noise seed")
+    mr.add_argument("--threads", type=int, help="pamd generate's inference threads")
     args = ap.parse_args(argv)
     try:
         if args.cmd == "check":
@@ -602,7 +663,8 @@ def main(argv=None) -> int:
             with tempfile.TemporaryDirectory() as tmp:
                 folder = Path(args.keep) if args.keep else Path(tmp)
                 folder.mkdir(parents=True, exist_ok=True)
-                recs = record(args.dances, args, folder, "op3" if shipped else args.robot)
+                dances = mma_dances(args, folder) if args.cmd == "mma-report" else args.dances
+                recs = record(dances, args, folder, "op3" if shipped else args.robot)
                 # --seconds shortened the dances; each recording is checked whole.
                 results = run_many(recs, argparse.Namespace(**{**vars(args), "seconds": None}))
     except CheckError as e:

@@ -3,7 +3,8 @@
 //! Per frame ([`Retargeter::frame`]): forward kinematics of the dancer, limb directions in
 //! the chest and pelvis frames ([`human`]), then each limb chain solved onto the robot's
 //! joint axes ([`chains`]), with the legs either following the dancer ([`LegMode::Full`]) or
-//! bouncing and swaying on planted feet ([`LegMode::Stance`], [`stance`]). Per motion
+//! bouncing and swaying on planted feet ([`LegMode::Stance`], [`stance`]), and the arms
+//! kept off the body where the robot file gives its envelope ([`clearance`]). Per motion
 //! ([`Retargeter::motion`]): soft limits and rate fitting per joint ([`limits`]).
 //!
 //! Rest-pose correction: angles are measured against a limb hanging straight down, which is
@@ -12,6 +13,7 @@
 
 pub mod angles;
 pub mod chains;
+pub mod clearance;
 pub mod human;
 pub mod limits;
 pub mod measures;
@@ -144,6 +146,7 @@ impl<'r> Retargeter<'r> {
         out.left_leg = left;
         out.right_leg = right;
         out.trunk = self.trunk(human);
+        clearance::clear_arms(self.robot, &mut out);
         out
     }
 

@@ -2,7 +2,7 @@
 //! canonical chains of [`super::chains`]: what the robot's body looks like, for measures and
 //! pictures.
 
-use super::angles::BodyAngles;
+use super::angles::{BodyAngles, Trunk};
 use super::chains::{Side, arm_directions_about, leg_directions};
 use crate::robot::{JointFunction, Robot};
 use glam::{Mat3, Vec3};
@@ -28,14 +28,27 @@ pub fn elbow_axes(robot: &Robot) -> [Vec3; 2] {
     [axis(JointFunction::LElbow), axis(JointFunction::RElbow)]
 }
 
+/// Orientation of the torso (shoulders, neck) in the pelvis frame for `trunk`'s waist and
+/// chest angles.
+pub fn trunk_frame(t: &Trunk) -> Mat3 {
+    Mat3::from_rotation_z(t.waist_yaw)
+        * Mat3::from_rotation_y(t.waist_pitch + t.chest_pitch)
+        * Mat3::from_rotation_x(-(t.waist_roll + t.chest_roll))
+}
+
+/// Where the shoulder joint centre of `side` sits in the pelvis frame, for a torso turned by
+/// `trunk` (from [`trunk_frame`]).
+pub fn shoulder(robot: &Robot, trunk: Mat3, side: Side) -> Vec3 {
+    let k = &robot.kinematics;
+    trunk * Vec3::new(0.0, side.sign() * 0.5 * k.shoulder_width.0, k.torso.0)
+}
+
 /// Joint positions of `robot` posed at `angles`.
 pub fn points(robot: &Robot, angles: &BodyAngles) -> RobotPoints {
     let k = &robot.kinematics;
     let elbows = elbow_axes(robot);
     let t = &angles.trunk;
-    let trunk = Mat3::from_rotation_z(t.waist_yaw)
-        * Mat3::from_rotation_y(t.waist_pitch + t.chest_pitch)
-        * Mat3::from_rotation_x(-(t.waist_roll + t.chest_roll));
+    let trunk = trunk_frame(t);
     let neck = trunk * Vec3::new(0.0, 0.0, k.torso.0);
     let head_dir =
         trunk * Mat3::from_rotation_z(t.head_pan) * Mat3::from_rotation_y(t.head_tilt) * Vec3::Z;
@@ -52,7 +65,7 @@ pub fn points(robot: &Robot, angles: &BodyAngles) -> RobotPoints {
             &angles.right_arm
         };
         let (upper, fore) = arm_directions_about(arm, side, elbows[i]);
-        let shoulder = neck + trunk * Vec3::new(0.0, side.sign() * 0.5 * k.shoulder_width.0, 0.0);
+        let shoulder = shoulder(robot, trunk, side);
         let elbow = shoulder + trunk * upper * k.upper_arm.0;
         out.arms[i] = [shoulder, elbow, elbow + trunk * fore * k.forearm.0];
         let leg = if i == 0 {

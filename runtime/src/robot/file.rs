@@ -11,6 +11,7 @@ pub(crate) struct RobotFile {
     pub robot: RobotSection,
     pub bus: BusSection,
     pub kinematics: KinematicsSection,
+    pub envelope: Option<EnvelopeSection>,
     #[serde(rename = "joint", default)]
     pub joints: Vec<Spanned<JointEntry>>,
 }
@@ -62,6 +63,28 @@ impl KinematicsSection {
             ("ankle_height_m", &self.ankle_height_m),
             ("torso_m", &self.torso_m),
             ("neck_m", &self.neck_m),
+        ]
+    }
+}
+
+/// `[envelope]`: the volume of the torso and the thickness of the limbs, metres (optional).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct EnvelopeSection {
+    pub torso_half_width_m: Spanned<f32>,
+    pub torso_front_m: Spanned<f32>,
+    pub torso_back_m: Spanned<f32>,
+    pub limb_radius_m: Spanned<f32>,
+}
+
+impl EnvelopeSection {
+    /// Every length with its key, in file order.
+    pub fn fields(&self) -> [(&'static str, &Spanned<f32>); 4] {
+        [
+            ("torso_half_width_m", &self.torso_half_width_m),
+            ("torso_front_m", &self.torso_front_m),
+            ("torso_back_m", &self.torso_back_m),
+            ("limb_radius_m", &self.limb_radius_m),
         ]
     }
 }

@@ -31,6 +31,12 @@
 //! torso_m = 0.1295
 //! neck_m = 0.064
 //!
+//! [envelope]                        # optional, metres, see BodyEnvelope: keeps the arms
+//! torso_half_width_m = 0.065        #   off the torso, the thighs and each other
+//! torso_front_m = 0.045
+//! torso_back_m = 0.076
+//! limb_radius_m = 0.021
+//!
 //! [[joint]]                         # one per servo
 //! name = "r_knee"                   # free text, unique
 //! id = 13                           # servo id, unique, 0..=252
@@ -94,6 +100,23 @@ pub struct Kinematics {
     pub torso: Metres,
     /// Shoulder line to the head's tilt axis, vertically.
     pub neck: Metres,
+    /// The body's volume, where the robot file gives it: retargeting keeps the arms out.
+    pub envelope: Option<BodyEnvelope>,
+}
+
+/// The torso as a box and the limbs as capsules, in the body frame at the zero pose: what
+/// the arms must not press into (the torso from the hip line to the shoulder line, the thighs
+/// swept out to the torso's width, and the other arm across the midline).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyEnvelope {
+    /// Half the width of the torso and hips, from the midline.
+    pub torso_half_width: Metres,
+    /// How far the torso reaches forward of the hip and shoulder joint centres.
+    pub torso_front: Metres,
+    /// How far the torso reaches behind them.
+    pub torso_back: Metres,
+    /// Radius of the arm and thigh links.
+    pub limb_radius: Metres,
 }
 
 /// One servo and the joint it drives.

@@ -3,7 +3,7 @@
 
 use super::error::{Problem, Problems, RobotError};
 use super::file::{JointEntry, RobotFile};
-use super::{Joint, JointFunction, Kinematics, Robot, baud};
+use super::{BodyEnvelope, Joint, JointFunction, Kinematics, Robot, baud};
 use crate::units::{Degrees, DegreesPerSecond, DegreesPerSecond2, Metres};
 use bridge::control_table::{self, MODELS, ServoModel};
 use bridge::{Protocol, ServoId};
@@ -112,6 +112,23 @@ pub(crate) fn validate(file: RobotFile, text: &str, origin: &str) -> Result<Robo
             );
         }
     }
+    for (key, value) in file.envelope.iter().flat_map(|e| e.fields()) {
+        let v = *value.get_ref();
+        if !(v.is_finite() && v > 0.0 && v <= MAX_SEGMENT_M) {
+            c.push(
+                value,
+                None,
+                &format!("envelope.{key}"),
+                format!("{v} is not a length in metres in (0, {MAX_SEGMENT_M}]"),
+            );
+        }
+    }
+    let envelope = file.envelope.as_ref().map(|e| BodyEnvelope {
+        torso_half_width: Metres(*e.torso_half_width_m.get_ref()),
+        torso_front: Metres(*e.torso_front_m.get_ref()),
+        torso_back: Metres(*e.torso_back_m.get_ref()),
+        limb_radius: Metres(*e.limb_radius_m.get_ref()),
+    });
     let k = &file.kinematics;
     let kinematics = Kinematics {
         shoulder_width: Metres(*k.shoulder_width_m.get_ref()),
@@ -123,6 +140,7 @@ pub(crate) fn validate(file: RobotFile, text: &str, origin: &str) -> Result<Robo
         ankle_height: Metres(*k.ankle_height_m.get_ref()),
         torso: Metres(*k.torso_m.get_ref()),
         neck: Metres(*k.neck_m.get_ref()),
+        envelope,
     };
 
     if file.joints.is_empty() {

@@ -208,6 +208,10 @@ fn generated_groove_stays_up() {
     assert_eq!(code, 0);
     assert!(result["seconds"].as_f64().unwrap() > 5.0, "{result}");
     assert!(result["peak_effort_nm"].as_f64().unwrap() <= 5.0 + 1e-6);
+    assert_eq!(
+        result["self_collision_s"], 0.0,
+        "arms on the body: {result}"
+    );
 }
 
 /// Standing straight for 0.5 s, then both ankles at 40 degrees plantar flexion: the robot

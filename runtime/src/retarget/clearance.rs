@@ -99,11 +99,32 @@ fn limits(robot: &Robot, function: JointFunction) -> Option<(f32, f32)> {
         .map(|j| (j.min.to_radians().0, j.max.to_radians().0))
 }
 
+/// The shoulder roll each arm (left, right) needs to clear the body at its present pitch and
+/// elbow: the least whole degree at or above its own roll that clears, within the roll's
+/// limit (its own roll where none does); `None` for a robot without an envelope or a roll.
+pub fn clearing_rolls(robot: &Robot, angles: &BodyAngles) -> [Option<f32>; 2] {
+    let mut raised = *angles;
+    if robot.kinematics.envelope.is_none() {
+        return [None, None];
+    }
+    clear_arms_with(robot, &mut raised, false);
+    [
+        limits(robot, JointFunction::LShoulderRoll).map(|_| raised.left_arm.shoulder_roll),
+        limits(robot, JointFunction::RShoulderRoll).map(|_| raised.right_arm.shoulder_roll),
+    ]
+}
+
 /// Moves each arm of `angles` out of `robot`'s body envelope: the shoulder roll is raised by
 /// the least whole degree that clears it, within the roll's limit; where no roll does, the
 /// elbow opens by the least that does (at the original roll). Arms already clear, robots
 /// without an `[envelope]` and robots without a shoulder roll are left as they are.
+/// [`super::Retargeter::motion`] applies it per frame and again, as [`clearing_rolls`], after
+/// rate fitting, which shrinks the raise along with the rest of the motion.
 pub fn clear_arms(robot: &Robot, angles: &mut BodyAngles) {
+    clear_arms_with(robot, angles, true);
+}
+
+fn clear_arms_with(robot: &Robot, angles: &mut BodyAngles, open_elbow: bool) {
     let Some(envelope) = robot.kinematics.envelope else {
         return;
     };
@@ -151,7 +172,7 @@ pub fn clear_arms(robot: &Robot, angles: &mut BodyAngles) {
                 break;
             }
         }
-        if depth(arm) <= 0.0 {
+        if !open_elbow || depth(arm) <= 0.0 {
             continue;
         }
         let elbow_min = limits(robot, elbow_fn).map_or(0.0, |(lo, _)| lo);

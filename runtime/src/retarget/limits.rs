@@ -55,6 +55,21 @@ fn moving_min(x: &[f32], half: usize) -> Vec<f32> {
         .collect()
 }
 
+/// A smooth series at or above `x` everywhere: a sliding maximum over `4 * half + 1` samples,
+/// then two centred moving averages over `2 * half + 1` (each average of the maximum still
+/// covers every sample it spans). For lifting a joint by at least a required amount without
+/// a step.
+pub fn smooth_cover(x: &[f32], half: usize) -> Vec<f32> {
+    let peak: Vec<f32> = (0..x.len())
+        .map(|i| {
+            let a = i.saturating_sub(2 * half);
+            let b = (i + 2 * half + 1).min(x.len());
+            x[a..b].iter().copied().fold(f32::NEG_INFINITY, f32::max)
+        })
+        .collect();
+    moving_average(&moving_average(&peak, half), half)
+}
+
 /// Peak speed and acceleration of a series sampled at `fps`, per second.
 pub fn peak_rates(x: &[f32], fps: f64) -> (f32, f32) {
     let dt = (1.0 / fps) as f32;
@@ -218,5 +233,17 @@ mod tests {
             prev_v = v;
         }
         assert!((prev + 0.5).abs() < 1e-3);
+    }
+
+    #[test]
+    fn smooth_cover_stays_above_and_is_smooth() {
+        let mut x = vec![0.0f32; 200];
+        x[100] = 1.0;
+        x[40..60].iter_mut().for_each(|v| *v = 0.5);
+        let c = super::smooth_cover(&x, 6);
+        assert!(x.iter().zip(&c).all(|(a, b)| b + 1e-6 >= *a));
+        // No step: neighbours differ by far less than the 1.0 spike.
+        assert!(c.windows(2).all(|w| (w[1] - w[0]).abs() < 0.1), "{c:?}");
+        assert!(c[0] == 0.0 && c[199] == 0.0);
     }
 }

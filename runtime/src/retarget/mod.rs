@@ -199,6 +199,49 @@ impl<'r> Retargeter<'r> {
         }
     }
 
+    /// Rate fitting shrinks the clearance raise of the shoulder roll with the rest of the
+    /// motion; lift each roll again by what it lacks, held ±0.4 s and smoothed so the lift has no
+    /// step, within the roll's limits.
+    fn restore_clearance(&self, columns: &mut [Vec<f32>], fps: f64) {
+        let joints = &self.robot.joints;
+        let frames = columns.first().map_or(0, Vec::len);
+        let mut lack = [vec![0.0f32; frames], vec![0.0f32; frames]];
+        let mut frame = vec![0.0f32; joints.len()];
+        for t in 0..frames {
+            for (v, col) in frame.iter_mut().zip(columns.iter()) {
+                *v = col[t];
+            }
+            let angles = robot_fk::body_angles(self.robot, &frame);
+            let need = clearance::clearing_rolls(self.robot, &angles);
+            let have = [
+                angles.left_arm.shoulder_roll,
+                angles.right_arm.shoulder_roll,
+            ];
+            for side in 0..2 {
+                if let Some(n) = need[side] {
+                    lack[side][t] = (n - have[side]).max(0.0);
+                }
+            }
+        }
+        let half = (fps * 0.1).round().max(1.0) as usize;
+        for (side, function) in [JointFunction::LShoulderRoll, JointFunction::RShoulderRoll]
+            .into_iter()
+            .enumerate()
+        {
+            let Some(c) = joints.iter().position(|j| j.function == function) else {
+                continue;
+            };
+            if lack[side].iter().all(|&l| l == 0.0) {
+                continue;
+            }
+            let (min, max) = (joints[c].min.to_radians().0, joints[c].max.to_radians().0);
+            let lift = limits::smooth_cover(&lack[side], half);
+            for (v, l) in columns[c].iter_mut().zip(lift) {
+                *v = (*v + l).clamp(min, max);
+            }
+        }
+    }
+
     /// Retarget a whole motion: every frame, then soft limits and rate fitting per joint.
     pub fn motion(&self, motion: &Motion) -> RobotTrajectory {
         let humans: Vec<HumanFrame> = motion
@@ -232,6 +275,7 @@ impl<'r> Retargeter<'r> {
                 *v = v.clamp(min, max);
             }
         }
+        self.restore_clearance(&mut columns, fps);
         RobotTrajectory::from_columns(
             motion.fps,
             joints.iter().map(|j| j.name.clone()).collect(),

@@ -1,0 +1,640 @@
+//! Live mode's figures in one table: generation headroom per hop, music-to-motion latency,
+//! output-loop jitter and held ticks, peak RSS, beat alignment of the live dance against the
+//! real music beside the offline dance, and int8 against f32.
+//!
+//!     cargo bench -p pamd --bench live [-- SECONDS]
+//!
+//! Everything runs in this process on one generation thread (`Threads(1)`), live mode on the
+//! simulated OP3 at 100 Hz in real time, the song streamed by `FileSource` as `pamd live
+//! --input` does. Songs: three mma grooves rendered by fluidsynth (skipped without them)
+//! and the held-out dance-with-melody songs DANCE_C_8 and DANCE_W_17 (models/split.toml;
+//! skipped without ../shared), each cut to SECONDS (default 20). The int8 model is read
+//! from `PAMD_INT8_MODEL` (default `target/live-bench/small-int8`, made by
+//! `runtime/benches/live_int8.sh`); without it that section is skipped.
+//!
+//! Definitions (see the live pipeline, `pamd::live::pipeline`):
+//! - headroom: hop seconds of new dance (2.5 s) ÷ wall time of the window that made them,
+//!   for every window after the first; "model" times the sampler alone, "stage" adds the
+//!   plausibility monitor and retargeting (the generation thread's own counter).
+//! - latency: the song is silence then, at `EVENT_S`, the groove; the event's time is when
+//!   its first sample left the source. The first window conditioned on it is the first
+//!   whose feature rows differ from silence; its first new frame is the first servo goal
+//!   that reflects the event, and its latency is the wall time of the output tick that
+//!   played that frame minus the event's time.
+//! - BAS: the robot's recorded read-back angles (`pamd::eval::robot_beats`) against the
+//!   song's beats as they were heard: shifted by the measured gap between music start and
+//!   the first dance tick, and in delay mode also by the designed delay (so delay mode is
+//!   scored as if the loudspeaker were delayed with it). "gen" scores the human dance the
+//!   pipeline generated (before retargeting) on the music's own clock. Offline is
+//!   `pamd generate`'s dance of the same excerpt (same seed), scored the same ways.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use pamd::audio::clock::SystemClock;
+use pamd::audio::file_source::{FileSource, PlaybackOptions};
+use pamd::audio::live::LiveAudio;
+use pamd::bus::sim::SimTransport;
+use pamd::bus::{BusConfig, ProtocolBus};
+use pamd::eval::bas::{BeatAlignment, beat_alignment};
+use pamd::eval::dance::evaluate;
+use pamd::eval::plausibility::{PoseScorer, threshold_of};
+use pamd::eval::robot_beats::robot_alignment;
+use pamd::eval::tracking::read_recording;
+use pamd::features::{BEAT, Extractor, FRAME_RATE, FeatureRow, SAMPLE_RATE};
+use pamd::live::{GenerateError, LiveConfig, LiveMode, PlausibilityMonitor, WindowGenerator};
+use pamd::model::{Generation, Manifest, Threads};
+use pamd::motion::{Fps, Metadata, Motion, Pose};
+use pamd::playback::{Hooks, PlayConfig, PlayReport, Player, SimWallClock, Target, Targets};
+use pamd::retarget::{Options, Retargeter};
+use pamd::sampler::live::ModelWindows;
+use pamd::sampler::{Generator, SeededNoise, prepare_music};
+
+const SOUNDFONT: &str = "/usr/share/sounds/sf2/TimGM6mb.sf2";
+const GROOVES: [(&str, u32); 3] = [("SoftRock", 84), ("Twist", 126), ("Trance", 138)];
+const HELD_OUT: [&str; 2] = ["DANCE_C_8", "DANCE_W_17"];
+const RATE_HZ: f64 = 100.0;
+/// Where the latency song's music starts, seconds (not on a hop boundary).
+const EVENT_S: f64 = 6.1;
+
+/// One window the model made, as the wrapper saw it.
+struct Call {
+    spent: Duration,
+    /// Some feature row differs from the first (silence) one.
+    heard_music: bool,
+}
+
+/// The model, timing each window and noting whether it was conditioned on music yet.
+struct Timed {
+    inner: ModelWindows,
+    calls: Arc<Mutex<Vec<Call>>>,
+}
+
+impl WindowGenerator for Timed {
+    fn window_frames(&self) -> usize {
+        self.inner.window_frames()
+    }
+
+    fn generate(
+        &mut self,
+        features: &[FeatureRow],
+        keep: &[Pose],
+    ) -> Result<Vec<Pose>, GenerateError> {
+        let began = Instant::now();
+        let out = self.inner.generate(features, keep);
+        let spent = began.elapsed();
+        let first = features.first();
+        let heard_music = features.iter().any(|r| {
+            first.is_some_and(|f| r.iter().zip(f.iter()).any(|(a, b)| (a - b).abs() > 1e-3))
+        });
+        if let Ok(mut c) = self.calls.lock() {
+            c.push(Call { spent, heard_music });
+        }
+        out
+    }
+}
+
+/// The pipeline's targets, noting when each frame was first played and ticks held after
+/// the dance's first frame.
+struct Watched<'a> {
+    inner: &'a mut dyn Targets,
+    delay_frames: f64,
+    /// Wall time each frame was first played.
+    played: Vec<Option<Instant>>,
+    dance_started: Option<Instant>,
+    any_ready: bool,
+    held_after_first: u64,
+}
+
+impl Targets for Watched<'_> {
+    fn joints(&self) -> &[String] {
+        self.inner.joints()
+    }
+
+    fn first(&mut self, out: &mut [f32]) -> bool {
+        self.inner.first(out)
+    }
+
+    fn at(&mut self, t: f64, out: &mut [f32]) -> Target {
+        let now = Instant::now();
+        self.dance_started.get_or_insert(now);
+        let r = self.inner.at(t, out);
+        match r {
+            Target::Ready => {
+                self.any_ready = true;
+                let x = t * FRAME_RATE - self.delay_frames;
+                if x >= 0.0 {
+                    let i = x.floor() as usize;
+                    if let Some(slot) = self.played.get_mut(i) {
+                        slot.get_or_insert(now);
+                    }
+                }
+            }
+            Target::Late if self.any_ready => self.held_after_first += 1,
+            _ => {}
+        }
+        r
+    }
+}
+
+/// What one live run measured.
+struct LiveRun {
+    hop_s: f64,
+    calls: Vec<Call>,
+    stage_us: Vec<u64>,
+    report: PlayReport,
+    held_after_first: u64,
+    /// Dance start minus music start, seconds.
+    start_gap_s: f64,
+    latency_s: Option<f64>,
+    robot_bas: Option<BeatAlignment>,
+    gen_bas: Option<BeatAlignment>,
+}
+
+fn live_run(
+    dir: &Path,
+    song: &Song,
+    mode: LiveMode,
+    event_s: Option<f64>,
+    out: &Path,
+) -> Result<LiveRun, String> {
+    let robot = pamd::robot::load("op3").map_err(|e| e.to_string())?;
+    let calls = Arc::new(Mutex::new(Vec::new()));
+    let inner = ModelWindows::load(dir, Threads(1), 0).map_err(|e| e.to_string())?;
+    let window = inner.window_frames();
+    let generator = Timed {
+        inner,
+        calls: Arc::clone(&calls),
+    };
+    let manifest = Manifest::load(dir).map_err(|e| e.to_string())?;
+    let monitor = PlausibilityMonitor::new(
+        PoseScorer::load(&manifest, Threads(1)).map_err(|e| e.to_string())?,
+        threshold_of(&manifest),
+        false,
+    );
+    let config = LiveConfig {
+        mode,
+        ..LiveConfig::default()
+    };
+    let delay_s = if mode == LiveMode::Delay {
+        config.delay_s
+    } else {
+        0.0
+    };
+    let music_start = Instant::now();
+    let source = FileSource::spawn(
+        song.name.clone(),
+        song.samples.clone(),
+        SAMPLE_RATE,
+        SystemClock::new(),
+        PlaybackOptions::default(),
+    );
+    let audio = LiveAudio::new(Box::new(source)).map_err(|e| e.to_string())?;
+    let mut pipeline = pamd::live::start_monitored(
+        audio,
+        Box::new(generator),
+        Some(monitor),
+        robot.clone(),
+        config,
+        music_start,
+    )
+    .map_err(|e| e.to_string())?;
+
+    // The generation thread's whole-stage time per window, read as windows appear.
+    let stats = Arc::clone(&pipeline.stats);
+    let polling = Arc::new(AtomicBool::new(true));
+    let keep_polling = Arc::clone(&polling);
+    let poller = std::thread::spawn(move || {
+        let mut seen = 0;
+        let mut stage = Vec::new();
+        while keep_polling.load(Ordering::Relaxed) {
+            let w = stats.windows.load(Ordering::Acquire);
+            if w != seen {
+                seen = w;
+                stage.push(stats.last_generation_us.load(Ordering::Relaxed));
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        stage
+    });
+
+    let transport = SimTransport::new(robot.sim_bus().map_err(|e| e.to_string())?);
+    let mut bus = ProtocolBus::new(transport, BusConfig::new(robot.protocol));
+    robot
+        .apply_goal_limits(&mut bus)
+        .map_err(|e| e.to_string())?;
+    let play = PlayConfig {
+        rate_hz: RATE_HZ,
+        ..PlayConfig::default()
+    };
+    let frames = song.samples.len() * FRAME_RATE as usize / SAMPLE_RATE as usize + window;
+    let mut watched = Watched {
+        inner: &mut pipeline.targets,
+        delay_frames: delay_s * FRAME_RATE,
+        played: vec![None; frames],
+        dance_started: None,
+        any_ready: false,
+        held_after_first: 0,
+    };
+    let stop = AtomicBool::new(false);
+    let mut recording = pamd::playback::Recording::with_capacity(
+        robot.joints.len(),
+        ((song.seconds() + 15.0) * RATE_HZ) as usize,
+    );
+    let player = Player::new(&robot, ((song.seconds() + 15.0) * RATE_HZ) as usize);
+    let report = player
+        .run(
+            &mut bus,
+            &mut SimWallClock::start(),
+            &mut watched,
+            &play,
+            Hooks {
+                stop: &stop,
+                record: Some(&mut recording),
+                on_dance_start: None,
+            },
+        )
+        .map_err(|e| e.to_string())?;
+    let played = std::mem::take(&mut watched.played);
+    let dance_started = watched.dance_started;
+    let held_after_first = watched.held_after_first;
+    polling.store(false, Ordering::Relaxed);
+    let stage_us = poller.join().unwrap_or_default();
+    let dance = pipeline.join();
+    let calls = std::mem::take(&mut *calls.lock().map_err(|e| e.to_string())?);
+
+    let start_gap_s = dance_started.map_or(0.0, |d| (d - music_start).as_secs_f64());
+    let hop = window / 2;
+    let latency_s = event_s.and_then(|e| {
+        let k = calls.iter().position(|c| c.heard_music)?;
+        let first_new = if k == 0 { 0 } else { k * hop + hop };
+        let at = played.get(first_new).copied().flatten()?;
+        Some((at - music_start).as_secs_f64() - e)
+    });
+    let (robot_bas, gen_bas) = if event_s.is_none() {
+        let path = out.join(format!("{}-{mode:?}.npz", song.name));
+        recording
+            .save(&path, &robot, RATE_HZ, &song.name)
+            .map_err(|e| e.to_string())?;
+        let rec = read_recording(&path).map_err(|e| e.to_string())?;
+        // A beat heard at music time m is at dance tick time m − gap (+ the designed delay).
+        let shift = (delay_s - start_gap_s) * FRAME_RATE;
+        let beats: Vec<usize> = song
+            .beats
+            .iter()
+            .filter_map(|&b| {
+                let f = (b as f64 + shift).round();
+                (f >= 0.0).then_some(f as usize)
+            })
+            .collect();
+        let r = robot_alignment(&rec, &robot, &beats, 0).map_err(|e| e.to_string())?;
+        let motion = Motion {
+            fps: Fps::CONTRACT,
+            poses: dance,
+            contacts: None,
+            meta: Metadata::default(),
+        };
+        let g = evaluate(
+            &motion,
+            Path::new(&song.name),
+            &song.beats,
+            song.frames,
+            None,
+        )
+        .map_err(|e| e.to_string())?;
+        (Some(r), Some(g.beats))
+    } else {
+        (None, None)
+    };
+    Ok(LiveRun {
+        hop_s: hop as f64 / FRAME_RATE,
+        calls,
+        stage_us,
+        report,
+        held_after_first,
+        start_gap_s,
+        latency_s,
+        robot_bas,
+        gen_bas,
+    })
+}
+
+/// A song cut to length, with its beats (30 fps frames, the feature extractor's one-hot).
+struct Song {
+    name: String,
+    samples: Vec<f32>,
+    beats: Vec<usize>,
+    frames: usize,
+}
+
+impl Song {
+    fn new(name: String, mut samples: Vec<f32>, seconds: f64) -> Self {
+        samples.truncate((seconds * SAMPLE_RATE as f64) as usize);
+        let features = Extractor::new().offline(&samples).expect("features");
+        Song {
+            name,
+            beats: features.events(BEAT.start),
+            frames: features.frames(),
+            samples,
+        }
+    }
+
+    fn seconds(&self) -> f64 {
+        self.samples.len() as f64 / SAMPLE_RATE as f64
+    }
+}
+
+fn render_groove(dir: &Path, style: &str, bpm: u32, seconds: f64) -> Option<PathBuf> {
+    let bars = (seconds * bpm as f64 / 240.0).ceil() as usize + 2;
+    let chords = ["C", "Am", "F", "G"];
+    let mut song = format!("RndSeed 7\nTempo {bpm}\nGroove {style}\n");
+    for i in 0..bars {
+        song += &format!("{} {}\n", i + 1, chords[i % 4]);
+    }
+    let mma = dir.join(format!("{style}.mma"));
+    std::fs::write(&mma, song).ok()?;
+    let (mid, wav) = (mma.with_extension("mid"), mma.with_extension("wav"));
+    let ok = Command::new("mma")
+        .arg(&mma)
+        .arg("-f")
+        .arg(&mid)
+        .output()
+        .is_ok_and(|o| o.status.success());
+    let ok = ok
+        && Command::new("fluidsynth")
+            .args(["-ni", "-F"])
+            .arg(&wav)
+            .args(["-r", "44100", SOUNDFONT])
+            .arg(&mid)
+            .output()
+            .is_ok_and(|o| o.status.success());
+    ok.then_some(wav)
+}
+
+/// `pamd generate`'s dance of `song` (seed 0, default options, one thread): its BAS, PFC
+/// and time per denoising step for one window, ms.
+struct Offline {
+    bas: BeatAlignment,
+    pfc: Option<f64>,
+    step_ms: f64,
+    robot_bas: BeatAlignment,
+}
+
+fn offline(dir: &Path, song: &Song) -> Offline {
+    let manifest = Manifest::load(dir).expect("manifest");
+    let music = prepare_music(song.samples.clone(), None, manifest.window).expect("window");
+    let features = Extractor::new().offline(&music.samples).expect("features");
+    let models = Generation::from_manifest(manifest, music.plan.count, Threads(1)).expect("models");
+    let mut generator = Generator::new(models, music.plan).expect("generator");
+    let options = generator.default_options();
+    let dance = generator
+        .dance(
+            &features.rows,
+            music.frames,
+            &options,
+            &mut SeededNoise::new(0),
+            |_, _| {},
+            Metadata::default(),
+        )
+        .expect("dance");
+    let report = evaluate(
+        &dance.motion,
+        Path::new(&song.name),
+        &song.beats,
+        song.frames,
+        None,
+    )
+    .expect("evaluate");
+    // The offline dance retargeted onto the OP3 and scored on the robot's own body points,
+    // as the live recording is (without the servos' lag).
+    let robot = pamd::robot::load("op3").expect("op3");
+    let trajectory = Retargeter::new(&robot, Options::default()).motion(&dance.motion);
+    let pts = robot_points(&robot, &trajectory);
+    let beats: Vec<usize> = song
+        .beats
+        .iter()
+        .copied()
+        .filter(|&b| b < pts.len())
+        .collect();
+    let steps = options.ddim.steps * music.plan.count;
+    Offline {
+        bas: report.beats,
+        pfc: report.pfc,
+        step_ms: dance.times.steps.as_secs_f64() * 1000.0 / steps as f64,
+        robot_bas: beat_alignment(&pts, &beats, 0),
+    }
+}
+
+fn robot_points(
+    robot: &pamd::robot::Robot,
+    trajectory: &pamd::retarget::RobotTrajectory,
+) -> Vec<Vec<glam::Vec3>> {
+    use pamd::retarget::robot_fk::{body_angles, points};
+    let mut angles = vec![0.0f32; robot.joints.len()];
+    (0..trajectory.frames())
+        .map(|f| {
+            trajectory.sample_into(f as f64 / FRAME_RATE, &mut angles);
+            let p = points(robot, &body_angles(robot, &angles));
+            let mut all = vec![p.neck, p.head];
+            all.extend(p.arms.iter().flatten());
+            all.extend(p.legs.iter().flatten());
+            all
+        })
+        .collect()
+}
+
+fn peak_rss_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kb: f64 = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))?
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse()
+        .ok()?;
+    Some(kb / 1024.0)
+}
+
+fn headroom(run: &LiveRun) -> (f64, f64, f64, f64) {
+    let model: Vec<f64> = run
+        .calls
+        .iter()
+        .skip(1)
+        .map(|c| run.hop_s / c.spent.as_secs_f64())
+        .collect();
+    let stage: Vec<f64> = run
+        .stage_us
+        .iter()
+        .skip(1)
+        .filter(|&&us| us > 0)
+        .map(|&us| run.hop_s / (us as f64 * 1e-6))
+        .collect();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let min = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+    (mean(&model), min(&model), mean(&stage), min(&stage))
+}
+
+fn bas(b: Option<&BeatAlignment>) -> String {
+    b.map_or("-".into(), |b| format!("{:.3} ({:.3})", b.score, b.chance))
+}
+
+fn main() {
+    let dir = std::env::var_os("PAMD_MODEL")
+        .map(PathBuf::from)
+        .unwrap_or_else(pamd::model::default_dir);
+    if !dir.join("manifest.toml").exists() {
+        eprintln!("no model at {}; nothing to measure", dir.display());
+        return;
+    }
+    let seconds: f64 = std::env::args()
+        .skip(1)
+        .find_map(|a| a.parse().ok())
+        .unwrap_or(20.0);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let out = root.join("target/live-bench");
+    std::fs::create_dir_all(&out).expect("target/live-bench");
+
+    let mut songs = Vec::new();
+    let tools = Command::new("mma").arg("-v").output().is_ok()
+        && Command::new("fluidsynth").arg("--version").output().is_ok()
+        && Path::new(SOUNDFONT).exists();
+    if tools {
+        for (style, bpm) in GROOVES {
+            match render_groove(&out, style, bpm, seconds) {
+                Some(wav) => {
+                    let s = pamd::audio::load_mono(&wav, SAMPLE_RATE).expect("groove");
+                    songs.push(Song::new(format!("{style}{bpm}"), s, seconds));
+                }
+                None => eprintln!("mma/fluidsynth failed on {style}"),
+            }
+        }
+    } else {
+        eprintln!("skipping the mma grooves: needs mma, fluidsynth and {SOUNDFONT}");
+    }
+    let shared = std::env::var_os("PAMD_SHARED")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root.join("../shared"));
+    for name in HELD_OUT {
+        let path = shared.join(format!("data/dance-with-melody/{name}.flac"));
+        match pamd::audio::load_mono(&path, SAMPLE_RATE) {
+            Ok(s) => songs.push(Song::new(name.into(), s, seconds)),
+            Err(e) => eprintln!("skipping {name}: {e}"),
+        }
+    }
+
+    println!(
+        "## Live mode, model {} (one generation thread)",
+        dir.display()
+    );
+    println!();
+    println!(
+        "| song | mode | hops | headroom model mean/min | headroom stage mean/min | jitter p50/p99/max µs | held (after first frame) | start gap s | BAS robot (chance) | BAS gen (chance) | offline BAS gen (chance) | offline BAS robot (chance) | robot ratio | gen ratio |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for song in &songs {
+        let off = offline(&dir, song);
+        for mode in [LiveMode::Lookahead, LiveMode::Delay] {
+            let run = match live_run(&dir, song, mode, None, &out) {
+                Ok(r) => r,
+                Err(e) => {
+                    println!("| {} | {mode:?} | failed: {e} |", song.name);
+                    continue;
+                }
+            };
+            let (mm, mn, sm, sn) = headroom(&run);
+            let ratio = |live: &Option<BeatAlignment>, offline: &BeatAlignment| {
+                live.as_ref().map_or("-".into(), |l| {
+                    format!("{:.0}%", 100.0 * l.score / offline.score)
+                })
+            };
+            println!(
+                "| {} | {mode:?} | {} | {mm:.1}× / {mn:.1}× | {sm:.1}× / {sn:.1}× | {:.0} / {:.0} / {:.0} | {} ({}) | {:.2} | {} | {} | {} | {} | {} | {} |",
+                song.name,
+                run.calls.len().saturating_sub(1),
+                run.report.wake_late_us.p50,
+                run.report.wake_late_us.p99,
+                run.report.wake_late_us.max,
+                run.report.late_ticks,
+                run.held_after_first,
+                run.start_gap_s,
+                bas(run.robot_bas.as_ref()),
+                bas(run.gen_bas.as_ref()),
+                bas(Some(&off.bas)),
+                bas(Some(&off.robot_bas)),
+                ratio(&run.robot_bas, &off.robot_bas),
+                ratio(&run.gen_bas, &off.bas),
+            );
+        }
+    }
+
+    println!();
+    println!(
+        "## Music-to-motion latency (silence, then the groove at {EVENT_S} s; first servo goal conditioned on it)"
+    );
+    println!();
+    println!("| mode | latency s | start gap s |");
+    println!("|---|---|---|");
+    if let Some(groove) = songs.first() {
+        let mut samples = vec![0.0f32; (EVENT_S * SAMPLE_RATE as f64) as usize];
+        samples.extend_from_slice(
+            &groove.samples[..groove.samples.len().min(SAMPLE_RATE as usize * 8)],
+        );
+        let song = Song::new("onset".into(), samples, EVENT_S + 8.0);
+        for mode in [LiveMode::Lookahead, LiveMode::Delay] {
+            match live_run(&dir, &song, mode, Some(EVENT_S), &out) {
+                Ok(r) => println!(
+                    "| {mode:?} | {} | {:.2} |",
+                    r.latency_s.map_or("-".into(), |l| format!("{l:.2}")),
+                    r.start_gap_s
+                ),
+                Err(e) => println!("| {mode:?} | failed: {e} | |"),
+            }
+        }
+    }
+
+    println!();
+    let int8 = std::env::var_os("PAMD_INT8_MODEL")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| out.join("small-int8"));
+    if let Some(song) = songs.first() {
+        println!(
+            "## int8 against f32 ({}, 3 runs each, one thread)",
+            song.name
+        );
+        println!();
+        println!("| model | ms per denoising step (runs) | BAS gen (chance) | PFC |");
+        println!("|---|---|---|---|");
+        for (label, d) in [("f32", dir.clone()), ("int8", int8)] {
+            if !d.join("manifest.toml").exists() {
+                println!("| {label} | no model at {} | | |", d.display());
+                continue;
+            }
+            let runs = match std::panic::catch_unwind(|| {
+                (0..3).map(|_| offline(&d, song)).collect::<Vec<_>>()
+            }) {
+                Ok(r) => r,
+                Err(_) => {
+                    println!("| {label} | tract could not run it (see stderr) | | |");
+                    continue;
+                }
+            };
+            let steps: Vec<String> = runs.iter().map(|r| format!("{:.2}", r.step_ms)).collect();
+            let r = &runs[0];
+            println!(
+                "| {label} | {} | {} | {} |",
+                steps.join(" / "),
+                bas(Some(&r.bas)),
+                r.pfc.map_or("-".into(), |p| format!("{p:.3}"))
+            );
+        }
+    }
+    println!();
+    println!(
+        "peak RSS of the whole process (VmHWM): {} MB (goal < 200 MB)",
+        peak_rss_mb().map_or("-".into(), |m| format!("{m:.0}"))
+    );
+}

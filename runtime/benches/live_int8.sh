@@ -1,0 +1,20 @@
+#!/bin/sh
+# Makes the int8 model `cargo bench -p pamd --bench live` compares with f32:
+# target/live-bench/small-int8 = models/small with every graph dynamically quantised the way
+# models/pamd/quantise.py does (weights int8, MatMul and Gemm only). quantise.py itself also
+# needs the training checkpoint to time and compare; this needs only onnxruntime:
+#     PYTHON=/path/to/python-with-onnxruntime sh runtime/benches/live_int8.sh
+set -eu
+cd "$(dirname "$0")/../.."
+out=target/live-bench/small-int8
+rm -rf "$out" && mkdir -p "$out"
+cp models/small/*.npy models/small/manifest.toml "$out"/
+"${PYTHON:-python3}" - "$out" <<'PY'
+import sys
+from onnxruntime.quantization import QuantType, quantize_dynamic
+out = sys.argv[1]
+for g in ["music_encoder", "denoiser_step", "refiner", "pose_prior"]:
+    quantize_dynamic(f"models/small/{g}.onnx", f"{out}/{g}.onnx",
+                     weight_type=QuantType.QInt8, op_types_to_quantize=["MatMul", "Gemm"])
+PY
+echo "wrote $out"

@@ -3,7 +3,8 @@
 # target/live-bench/small-int8 = models/small with every graph dynamically quantised the way
 # models/pamd/quantise.py does (weights int8, MatMul and Gemm only). quantise.py itself also
 # needs the training checkpoint to time and compare; this needs only onnxruntime:
-#     PYTHON=/path/to/python-with-onnxruntime sh runtime/benches/live_int8.sh
+#     PYTHON=/work/wt-models/.venv-models/bin/python sh runtime/benches/live_int8.sh
+# (any Python with onnxruntime and onnx; target/venv-bench lacks onnx)
 set -eu
 cd "$(dirname "$0")/../.."
 out=target/live-bench/small-int8

@@ -10,7 +10,8 @@
 //! and the held-out dance-with-melody songs DANCE_C_8 and DANCE_W_17 (models/split.toml;
 //! skipped without ../shared), each cut to SECONDS (default 20). The int8 model is read
 //! from `PAMD_INT8_MODEL` (default `target/live-bench/small-int8`, made by
-//! `runtime/benches/live_int8.sh`); without it that section is skipped.
+//! `runtime/benches/live_int8.sh`, with `small-int8-step` beside it: only the denoiser step
+//! quantised); without them that section says so.
 //!
 //! Definitions (see the live pipeline, `pamd::live::pipeline`):
 //! - headroom: hop seconds of new dance (2.5 s) ÷ wall time of the window that made them,
@@ -44,7 +45,7 @@ use pamd::eval::dance::evaluate;
 use pamd::eval::plausibility::{PoseScorer, threshold_of};
 use pamd::eval::robot_beats::robot_alignment;
 use pamd::eval::tracking::read_recording;
-use pamd::features::{BEAT, Extractor, FRAME_RATE, FeatureRow, SAMPLE_RATE};
+use pamd::features::{BEAT, CHROMA, Extractor, FRAME_RATE, FeatureRow, ONSET, SAMPLE_RATE};
 use pamd::live::{GenerateError, LiveConfig, LiveMode, PlausibilityMonitor, WindowGenerator};
 use pamd::model::{Generation, Manifest, Threads};
 use pamd::motion::{Fps, Metadata, Motion, Pose};
@@ -86,9 +87,17 @@ impl WindowGenerator for Timed {
         let began = Instant::now();
         let out = self.inner.generate(features, keep);
         let spent = began.elapsed();
+        // The audio's own features (onset, MFCC, chroma), not the beat tracker's peak and
+        // beat columns, which it fills in through silence too.
+        let audio = ONSET.start..CHROMA.end;
         let first = features.first();
         let heard_music = features.iter().any(|r| {
-            first.is_some_and(|f| r.iter().zip(f.iter()).any(|(a, b)| (a - b).abs() > 1e-3))
+            first.is_some_and(|f| {
+                r[audio.clone()]
+                    .iter()
+                    .zip(&f[audio.clone()])
+                    .any(|(a, b)| (a - b).abs() > 1e-3)
+            })
         });
         if let Ok(mut c) = self.calls.lock() {
             c.push(Call { spent, heard_music });
@@ -383,12 +392,15 @@ struct Offline {
     robot_bas: BeatAlignment,
 }
 
-fn offline(dir: &Path, song: &Song) -> Offline {
-    let manifest = Manifest::load(dir).expect("manifest");
-    let music = prepare_music(song.samples.clone(), None, manifest.window).expect("window");
-    let features = Extractor::new().offline(&music.samples).expect("features");
+fn offline(dir: &Path, song: &Song) -> Result<Offline, String> {
+    let manifest = Manifest::load(dir).map_err(|e| e.to_string())?;
+    let music =
+        prepare_music(song.samples.clone(), None, manifest.window).map_err(|e| e.to_string())?;
+    let features = Extractor::new()
+        .offline(&music.samples)
+        .map_err(|e| e.to_string())?;
     let models = Generation::from_manifest(manifest, music.plan.count, Threads(1)).expect("models");
-    let mut generator = Generator::new(models, music.plan).expect("generator");
+    let mut generator = Generator::new(models, music.plan).map_err(|e| e.to_string())?;
     let options = generator.default_options();
     let dance = generator
         .dance(
@@ -399,7 +411,7 @@ fn offline(dir: &Path, song: &Song) -> Offline {
             |_, _| {},
             Metadata::default(),
         )
-        .expect("dance");
+        .map_err(|e| e.to_string())?;
     let report = evaluate(
         &dance.motion,
         Path::new(&song.name),
@@ -407,10 +419,10 @@ fn offline(dir: &Path, song: &Song) -> Offline {
         song.frames,
         None,
     )
-    .expect("evaluate");
+    .map_err(|e| e.to_string())?;
     // The offline dance retargeted onto the OP3 and scored on the robot's own body points,
     // as the live recording is (without the servos' lag).
-    let robot = pamd::robot::load("op3").expect("op3");
+    let robot = pamd::robot::load("op3").map_err(|e| e.to_string())?;
     let trajectory = Retargeter::new(&robot, Options::default()).motion(&dance.motion);
     let pts = robot_points(&robot, &trajectory);
     let beats: Vec<usize> = song
@@ -420,12 +432,12 @@ fn offline(dir: &Path, song: &Song) -> Offline {
         .filter(|&b| b < pts.len())
         .collect();
     let steps = options.ddim.steps * music.plan.count;
-    Offline {
+    Ok(Offline {
         bas: report.beats,
         pfc: report.pfc,
         step_ms: dance.times.steps.as_secs_f64() * 1000.0 / steps as f64,
         robot_bas: beat_alignment(&pts, &beats, 0),
-    }
+    })
 }
 
 fn robot_points(
@@ -536,7 +548,13 @@ fn main() {
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for song in &songs {
-        let off = offline(&dir, song);
+        let off = match offline(&dir, song) {
+            Ok(o) => o,
+            Err(e) => {
+                println!("| {} | offline | failed: {e} |", song.name);
+                continue;
+            }
+        };
         for mode in [LiveMode::Lookahead, LiveMode::Delay] {
             let run = match live_run(&dir, song, mode, None, &out) {
                 Ok(r) => r,
@@ -608,17 +626,23 @@ fn main() {
         println!();
         println!("| model | ms per denoising step (runs) | BAS gen (chance) | PFC |");
         println!("|---|---|---|---|");
-        for (label, d) in [("f32", dir.clone()), ("int8", int8)] {
+        let int8_step = out.join("small-int8-step");
+        for (label, d) in [
+            ("f32", dir.clone()),
+            ("int8 (all graphs)", int8),
+            ("int8 denoiser step only", int8_step),
+        ] {
             if !d.join("manifest.toml").exists() {
                 println!("| {label} | no model at {} | | |", d.display());
                 continue;
             }
-            let runs = match std::panic::catch_unwind(|| {
-                (0..3).map(|_| offline(&d, song)).collect::<Vec<_>>()
-            }) {
+            let runs = match (0..3)
+                .map(|_| offline(&d, song))
+                .collect::<Result<Vec<_>, _>>()
+            {
                 Ok(r) => r,
-                Err(_) => {
-                    println!("| {label} | tract could not run it (see stderr) | | |");
+                Err(e) => {
+                    println!("| {label} | tract could not run it: {e} | | |");
                     continue;
                 }
             };

@@ -19,3 +19,9 @@ for g in ["music_encoder", "denoiser_step", "refiner", "pose_prior"]:
                      weight_type=QuantType.QInt8, op_types_to_quantize=["MatMul", "Gemm"])
 PY
 echo "wrote $out"
+# tract cannot analyse the quantised refiner (its Einsum); a second variant quantises only the
+# denoiser step, where the time goes, and keeps the other graphs f32.
+step=target/live-bench/small-int8-step
+rm -rf "$step" && cp -r models/small "$step" && rm -rf "$step/reference"
+cp "$out/denoiser_step.onnx" "$step/denoiser_step.onnx"
+echo "wrote $step"

@@ -3,7 +3,6 @@
 
 use crate::playback::{Target, Targets};
 use crossbeam_channel::{Receiver, Sender, TryRecvError};
-use std::time::Instant;
 
 /// A run of retargeted frames: servo angles, radians, frame after frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -27,19 +26,11 @@ pub enum HopMessage {
 pub const HOP_SLOTS: usize = 4;
 
 /// Frames served to the output loop by time; implements [`Targets`].
-///
-/// The output loop asks by dance time, which starts after its soft start; the frames are
-/// counted from the music's start. With [`HopBuffer::on_music_clock`] the gap between the
-/// two (measured at the first dance tick) is added, so the robot plays the frame for the
-/// music being heard, not one that many seconds behind it.
 #[derive(Debug)]
 pub struct HopBuffer {
     joints: Vec<String>,
     fps: f64,
     delay_frames: f64,
-    music_start: Option<Instant>,
-    /// Music time minus dance time, seconds, fixed at the first dance tick.
-    music_offset_s: Option<f64>,
     incoming: Receiver<HopMessage>,
     recycle: Sender<Vec<f32>>,
     slots: [Option<Hop>; HOP_SLOTS],
@@ -61,26 +52,12 @@ impl HopBuffer {
             joints,
             fps,
             delay_frames: delay_s * fps,
-            music_start: None,
-            music_offset_s: None,
             incoming,
             recycle,
             slots: [const { None }; HOP_SLOTS],
             done: None,
             end_frame: 0,
         }
-    }
-
-    /// Serve frames by music time, the music having started at `music_start` (live mode's
-    /// clock): the first dance tick fixes the offset between dance and music time.
-    pub fn on_music_clock(mut self, music_start: Instant) -> Self {
-        self.music_start = Some(music_start);
-        self
-    }
-
-    /// Music time minus dance time, seconds, once the first dance tick has fixed it.
-    pub fn music_offset_s(&self) -> Option<f64> {
-        self.music_offset_s
     }
 
     /// Why generation stopped early, once it has.
@@ -150,12 +127,7 @@ impl Targets for HopBuffer {
     }
 
     fn at(&mut self, t: f64, out: &mut [f32]) -> Target {
-        if self.music_offset_s.is_none()
-            && let Some(start) = self.music_start
-        {
-            self.music_offset_s = Some((start.elapsed().as_secs_f64() - t).max(0.0));
-        }
-        let x = (t + self.music_offset_s.unwrap_or(0.0)) * self.fps - self.delay_frames;
+        let x = t * self.fps - self.delay_frames;
         let i = x.max(0.0).floor() as usize;
         self.take_incoming(i);
         if self.done.is_some() && i + 1 >= self.end_frame {
@@ -218,44 +190,6 @@ mod tests {
         assert!(
             spent.try_recv().is_ok(),
             "the spent hop came back for reuse"
-        );
-    }
-
-    #[test]
-    fn on_the_music_clock_the_first_dance_tick_plays_the_music_s_current_frame() {
-        let (tx, rx) = bounded(8);
-        let (back, _spent) = bounded(8);
-        // The music started 60 s before the dance's first tick (a long soft start, say).
-        let Some(start) = Instant::now().checked_sub(std::time::Duration::from_secs(60)) else {
-            return;
-        };
-        let mut buf = HopBuffer::new(vec!["a".into()], 10.0, 0.0, rx, back).on_music_clock(start);
-        tx.send(HopMessage::Hop(Hop {
-            start_frame: 0,
-            angles: vec![-1.0; 10],
-        }))
-        .unwrap();
-        // Frames 600.. (60 s at 10 fps and on) carry their own index.
-        tx.send(HopMessage::Hop(Hop {
-            start_frame: 600,
-            angles: (600..700).map(|i| i as f32).collect(),
-        }))
-        .unwrap();
-        let mut out = [0.0f32];
-        assert_eq!(buf.at(0.0, &mut out), Target::Ready);
-        let offset = buf.music_offset_s().unwrap();
-        assert!((60.0..70.0).contains(&offset), "offset {offset}");
-        assert!(
-            (600.0..700.0).contains(&out[0]),
-            "plays the frame of the music now, not frame 0: {}",
-            out[0]
-        );
-        let first = out[0];
-        assert_eq!(buf.at(1.0, &mut out), Target::Ready);
-        assert!(
-            (out[0] - first - 10.0).abs() < 1e-3,
-            "then advances with dance time: {first} then {}",
-            out[0]
         );
     }
 }

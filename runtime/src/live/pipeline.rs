@@ -161,8 +161,7 @@ pub fn start_monitored(
         LiveMode::Delay => config.delay_s,
         LiveMode::Lookahead => 0.0,
     };
-    let targets =
-        HopBuffer::new(joints, FRAME_RATE, delay_s, hops_rx, recycle_tx).on_music_clock(started);
+    let targets = HopBuffer::new(joints, FRAME_RATE, delay_s, hops_rx, recycle_tx);
 
     let s = Arc::clone(&stats);
     let features = std::thread::Builder::new()

@@ -1,0 +1,27 @@
+#!/bin/sh
+# Makes the int8 model `cargo bench -p pamd --bench live` compares with f32:
+# target/live-bench/small-int8 = models/small with every graph dynamically quantised the way
+# models/pamd/quantise.py does (weights int8, MatMul and Gemm only). quantise.py itself also
+# needs the training checkpoint to time and compare; this needs only onnxruntime:
+#     PYTHON=/work/wt-models/.venv-models/bin/python sh runtime/benches/live_int8.sh
+# (any Python with onnxruntime and onnx; target/venv-bench lacks onnx)
+set -eu
+cd "$(dirname "$0")/../.."
+out=target/live-bench/small-int8
+rm -rf "$out" && mkdir -p "$out"
+cp models/small/*.npy models/small/manifest.toml "$out"/
+"${PYTHON:-python3}" - "$out" <<'PY'
+import sys
+from onnxruntime.quantization import QuantType, quantize_dynamic
+out = sys.argv[1]
+for g in ["music_encoder", "denoiser_step", "refiner", "pose_prior"]:
+    quantize_dynamic(f"models/small/{g}.onnx", f"{out}/{g}.onnx",
+                     weight_type=QuantType.QInt8, op_types_to_quantize=["MatMul", "Gemm"])
+PY
+echo "wrote $out"
+# tract cannot analyse the quantised refiner (its Einsum); a second variant quantises only the
+# denoiser step, where the time goes, and keeps the other graphs f32.
+step=target/live-bench/small-int8-step
+rm -rf "$step" && cp -r models/small "$step" && rm -rf "$step/reference"
+cp "$out/denoiser_step.onnx" "$step/denoiser_step.onnx"
+echo "wrote $step"

@@ -2,67 +2,16 @@
 //! test time, the MIDI file's tempo and first note-on as truth, scored by mir_eval's
 //! F-measure (+-70 ms, beats after 4 s). Skips without mma/fluidsynth unless CI is set.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
+
+use std::path::Path;
 
 use pamd::audio::{FEATURE_RATE, load_mono};
 use pamd::beat::TrackerConfig;
 use pamd::features::{HOP, StreamingExtractor};
 
-const SOUNDFONT: &str = "/usr/share/sounds/sf2/TimGM6mb.sf2";
-
 /// Grooves in styles and tempi across the range (tests/python/beat_eval.py scores ten).
 const GROOVES: [(&str, u32); 3] = [("SoftRock", 84), ("Twist", 126), ("Trance", 138)];
-
-fn tools_present(test: &str) -> bool {
-    let ok = |cmd: &str, arg: &str| Command::new(cmd).arg(arg).output().is_ok();
-    if ok("mma", "-v") && ok("fluidsynth", "--version") && Path::new(SOUNDFONT).exists() {
-        return true;
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "{test}: CI is set but mma, fluidsynth or {SOUNDFONT} is missing"
-    );
-    eprintln!("skipping {test}: needs mma, fluidsynth and timgm6mb-soundfont");
-    false
-}
-
-/// Renders `bars` bars of `style` at `bpm`; returns the MIDI and WAV paths.
-fn render(dir: &Path, style: &str, bpm: u32, bars: usize) -> (PathBuf, PathBuf) {
-    let chords = ["C", "Am", "F", "G"];
-    // A fixed seed: mma randomises timing and velocity, and the test must be repeatable.
-    let mut song = format!("RndSeed 7\nTempo {bpm}\nGroove {style}\n");
-    for i in 0..bars {
-        song += &format!("{} {}\n", i + 1, chords[i % 4]);
-    }
-    let mma = dir.join(format!("{style}.mma"));
-    std::fs::write(&mma, song).expect("write mma");
-    let (mid, wav) = (mma.with_extension("mid"), mma.with_extension("wav"));
-    let out = Command::new("mma")
-        .arg(&mma)
-        .arg("-f")
-        .arg(&mid)
-        .output()
-        .expect("mma");
-    assert!(
-        out.status.success() && mid.exists(),
-        "mma: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let out = Command::new("fluidsynth")
-        .args(["-ni", "-F"])
-        .arg(&wav)
-        .args(["-r", "44100", SOUNDFONT])
-        .arg(&mid)
-        .output()
-        .expect("fluidsynth");
-    assert!(
-        out.status.success() && wav.exists(),
-        "fluidsynth: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    (mid, wav)
-}
 
 fn vlq(data: &[u8], at: &mut usize) -> u64 {
     let mut v = 0u64;
@@ -159,14 +108,14 @@ fn f_measure(reference: &[f64], estimated: &[f64], window: f64) -> f64 {
 
 #[test]
 fn online_tracker_f_measure_on_mma_grooves() {
-    if !tools_present("online_tracker_f_measure_on_mma_grooves") {
+    if !common::groove_tools("online_tracker_f_measure_on_mma_grooves") {
         return;
     }
     let dir = std::env::temp_dir().join(format!("pamd-beat-accuracy-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let mut failures = Vec::new();
     for (style, bpm) in GROOVES {
-        let (mid, wav) = render(&dir, style, bpm, 16);
+        let (mid, wav) = common::render_groove(&dir, style, bpm, 16);
         let (true_bpm, first) = midi_truth(&mid);
         assert!(
             (true_bpm - bpm as f64).abs() < 0.01,

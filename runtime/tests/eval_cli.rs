@@ -2,13 +2,14 @@
 //! it for the same fixture), a robot recording with known violations and tracking error,
 //! and bad input named by file and field with a non-zero exit.
 
-use pamd::audio::wav::{WavFormat, write_wav};
+mod common;
+
 use pamd::bus::Ticks;
 use pamd::motion::io::npz::{Member, write};
 use pamd::playback::Recording;
 use pamd::playback::player::Phase;
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Output};
 use std::time::Duration;
 
@@ -24,25 +25,6 @@ fn fixture(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../tests/fixtures/eval")
         .join(name)
-}
-
-/// Clicks at 120 BPM over a low tone.
-fn song(path: &Path, seconds: f64) {
-    let rate = 22050u32;
-    let n = (seconds * rate as f64) as usize;
-    let samples: Vec<f32> = (0..n)
-        .map(|i| {
-            let t = i as f64 / rate as f64;
-            let beat = (t * 2.0).fract();
-            let click = if beat < 0.02 {
-                (1.0 - beat / 0.02) * (t * 3000.0 * std::f64::consts::TAU).sin()
-            } else {
-                0.0
-            };
-            (0.2 * (t * 110.0 * std::f64::consts::TAU).sin() + 0.6 * click) as f32
-        })
-        .collect();
-    write_wav(path, rate, 1, WavFormat::Pcm16, &samples).expect("write wav");
 }
 
 fn eval(args: &[&str]) -> Output {
@@ -66,7 +48,7 @@ fn json(o: &Output) -> Value {
 fn a_dance_is_scored_against_its_song() {
     let dir = temp_dir("dance");
     let wav = dir.join("clicks.wav");
-    song(&wav, 5.0);
+    common::click_song(&wav, 5.0);
     let dance = fixture("dance_0.npz");
     let (d, w) = (dance.to_str().expect("path"), wav.to_str().expect("path"));
     let table = eval(&[d, "--music", w]);
@@ -172,7 +154,7 @@ fn a_recording_shows_its_violations_and_tracking_error() {
     assert!(group("legs")["max"].as_f64().expect("max") < 1e-3);
     assert!(j["bas"].is_null(), "no song, no BAS: {j}");
     let wav = dir.join("clicks.wav");
-    song(&wav, 2.0);
+    common::click_song(&wav, 2.0);
     let with_song = json(&eval(&[
         p,
         "--record",
@@ -209,7 +191,7 @@ fn a_recording_shows_its_violations_and_tracking_error() {
 fn bad_input_is_named() {
     let dir = temp_dir("bad");
     let wav = dir.join("clicks.wav");
-    song(&wav, 2.0);
+    common::click_song(&wav, 2.0);
     let w = wav.to_str().expect("path");
     let dance = fixture("dance_0.npz");
     let d = dance.to_str().expect("path");

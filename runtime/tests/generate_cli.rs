@@ -2,52 +2,17 @@
 //! named (no model needed); with the shipped model present, a short song becomes a dance
 //! file that the motion reader takes back.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use pamd::audio::wav::{WavFormat, write_wav};
-
 const PAMD: &str = env!("CARGO_BIN_EXE_pamd");
-
-/// The shipped model folder (`models/small`, or `PAMD_MODEL`), or `None` with a skip
-/// message when its manifest is absent.
-fn shipped_model(test: &str) -> Option<PathBuf> {
-    let dir = std::env::var_os("PAMD_MODEL")
-        .map(PathBuf::from)
-        .unwrap_or_else(pamd::model::default_dir);
-    if dir.join("manifest.toml").exists() {
-        return Some(dir);
-    }
-    eprintln!(
-        "skipping {test}: no model at {} (models/ exports it; PAMD_MODEL points elsewhere)",
-        dir.display()
-    );
-    None
-}
 
 fn temp_dir(test: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("pamd-generate-{test}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     dir
-}
-
-/// Clicks at 120 BPM over a low tone: music with beats, made here.
-fn song(path: &Path, seconds: f64) {
-    let rate = 22050u32;
-    let n = (seconds * rate as f64) as usize;
-    let samples: Vec<f32> = (0..n)
-        .map(|i| {
-            let t = i as f64 / rate as f64;
-            let beat = (t * 2.0).fract();
-            let click = if beat < 0.02 {
-                (1.0 - beat / 0.02) * (t * 3000.0 * std::f64::consts::TAU).sin()
-            } else {
-                0.0
-            };
-            (0.2 * (t * 110.0 * std::f64::consts::TAU).sin() + 0.6 * click) as f32
-        })
-        .collect();
-    write_wav(path, rate, 1, WavFormat::Pcm16, &samples).expect("write wav");
 }
 
 fn generate(args: &[&str]) -> Output {
@@ -106,7 +71,7 @@ fn tables(dir: &Path, alphas: usize) {
 #[test]
 fn a_missing_model_folder_is_named() {
     let dir = temp_dir("missing");
-    song(&dir.join("song.wav"), 1.0);
+    common::click_song(&dir.join("song.wav"), 1.0);
     let out = generate(&[
         dir.join("song.wav").to_str().unwrap(),
         "-o",
@@ -124,7 +89,7 @@ fn a_missing_model_folder_is_named() {
 #[test]
 fn a_manifest_off_the_contract_names_the_field() {
     let dir = temp_dir("contract");
-    song(&dir.join("song.wav"), 1.0);
+    common::click_song(&dir.join("song.wav"), 1.0);
     for (edit, needle) in [
         (
             ("frame = 151", "frame = 150"),
@@ -175,7 +140,7 @@ fn a_manifest_off_the_contract_names_the_field() {
 #[test]
 fn a_corrupt_onnx_file_is_named() {
     let dir = temp_dir("corrupt");
-    song(&dir.join("song.wav"), 1.0);
+    common::click_song(&dir.join("song.wav"), 1.0);
     std::fs::write(dir.join("manifest.toml"), manifest_text(|t| t)).unwrap();
     // A table of the wrong length is named with its field.
     tables(&dir, 999);
@@ -225,7 +190,7 @@ fn a_corrupt_onnx_file_is_named() {
 #[test]
 fn bad_arguments_are_refused() {
     let dir = temp_dir("args");
-    song(&dir.join("song.wav"), 1.0);
+    common::click_song(&dir.join("song.wav"), 1.0);
     for (arg, flag) in [
         ("--length=-3", "--length"),
         ("--length=0", "--length"),
@@ -245,11 +210,11 @@ fn bad_arguments_are_refused() {
 
 #[test]
 fn the_shipped_model_dances_a_short_song() {
-    let Some(model) = shipped_model("the_shipped_model_dances_a_short_song") else {
+    let Some(model) = common::shipped_model("the_shipped_model_dances_a_short_song") else {
         return;
     };
     let dir = temp_dir("dance");
-    song(&dir.join("song.wav"), 8.0);
+    common::click_song(&dir.join("song.wav"), 8.0);
     let npz = dir.join("dance.npz");
     let out = generate(&[
         dir.join("song.wav").to_str().unwrap(),

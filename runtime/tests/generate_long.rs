@@ -3,7 +3,7 @@
 //! the later window's start); the same seed gives the same dance; the joined motion covers
 //! the song and is finite. Skips with a message where the model is absent.
 
-use std::path::PathBuf;
+mod common;
 
 use pamd::features::Extractor;
 use pamd::model::{Generation, ModelError, Threads, WindowBatch};
@@ -13,20 +13,6 @@ use pamd::sampler::long::{self, ROOT_XY, Rebase};
 use pamd::sampler::{
     Generator, NoiseSource, SeededNoise, Timestep, X0Predictor, ddim, ddim::Times, prepare_music,
 };
-
-fn shipped_model(test: &str) -> Option<PathBuf> {
-    let dir = std::env::var_os("PAMD_MODEL")
-        .map(PathBuf::from)
-        .unwrap_or_else(pamd::model::default_dir);
-    if dir.join("manifest.toml").exists() {
-        return Some(dir);
-    }
-    eprintln!(
-        "skipping {test}: no model at {} (models/ exports it; PAMD_MODEL points elsewhere)",
-        dir.display()
-    );
-    None
-}
 
 /// Kicks at 120 BPM over a chord, at the feature rate.
 fn groove(seconds: f64) -> Vec<f32> {
@@ -66,7 +52,7 @@ impl X0Predictor for Recorder<'_> {
 
 #[test]
 fn every_step_sees_the_overlaps_tied() {
-    let Some(dir) = shipped_model("every_step_sees_the_overlaps_tied") else {
+    let Some(dir) = common::shipped_model("every_step_sees_the_overlaps_tied") else {
         return;
     };
     let music = prepare_music(groove(9.0), None, 150).unwrap();
@@ -158,7 +144,7 @@ fn every_step_sees_the_overlaps_tied() {
 
 #[test]
 fn a_song_becomes_a_whole_reproducible_dance() {
-    let Some(dir) = shipped_model("a_song_becomes_a_whole_reproducible_dance") else {
+    let Some(dir) = common::shipped_model("a_song_becomes_a_whole_reproducible_dance") else {
         return;
     };
     let music = prepare_music(groove(8.0), None, 150).unwrap();

@@ -137,28 +137,12 @@ fn dance_w_9_stays_up() {
     dance_stays_up("DANCE_W_9");
 }
 
-const SOUNDFONT: &str = "/usr/share/sounds/sf2/TimGM6mb.sf2";
-
-/// Whether mma, fluidsynth and the soundfont are there (a failure with `CI` set).
-fn groove_tools(test: &str) -> bool {
-    let runs = |cmd: &str, arg: &str| Command::new(cmd).arg(arg).output().is_ok();
-    if runs("mma", "-v") && runs("fluidsynth", "--version") && Path::new(SOUNDFONT).exists() {
-        return true;
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "{test}: CI is set but mma, fluidsynth or {SOUNDFONT} is missing"
-    );
-    eprintln!("skipping {test}: needs mma, fluidsynth and timgm6mb-soundfont");
-    false
-}
-
 /// A 5 s Trance groove at 138 BPM (the seed fixes mma's humanising), danced by the shipped
 /// model on the shipped OP3: it must stay up, within the torque limit, arms off the body.
 #[test]
 fn generated_groove_stays_up() {
     let test = "physics_op3 generated_groove_stays_up";
-    if !groove_tools(test) {
+    if !common::groove_tools(test) {
         return;
     }
     let (Some(python), Some(model)) = (
@@ -167,14 +151,8 @@ fn generated_groove_stays_up() {
     ) else {
         return;
     };
-    let song = temp("trance.mma");
-    let bars = "1 C\n2 Am\n3 F\n4 G\n";
-    std::fs::write(
-        &song,
-        format!("RndSeed 7\nTempo 138\nGroove Trance\n{bars}"),
-    )
-    .unwrap();
-    let (mid, wav) = (song.with_extension("mid"), song.with_extension("wav"));
+    let dir = temp("");
+    let (_, wav) = common::render_groove(&dir, "Trance", 138, 4);
     let run = |cmd: &mut Command| {
         let out = cmd.output().unwrap();
         assert!(
@@ -183,12 +161,6 @@ fn generated_groove_stays_up() {
             String::from_utf8_lossy(&out.stderr)
         );
     };
-    run(Command::new("mma").arg(&song).arg("-f").arg(&mid));
-    run(Command::new("fluidsynth")
-        .args(["-ni", "-F"])
-        .arg(&wav)
-        .args(["-r", "44100", SOUNDFONT])
-        .arg(&mid));
     let dance = temp("trance.dance.npz");
     run(Command::new(PAMD)
         .arg("generate")

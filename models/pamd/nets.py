@@ -139,18 +139,10 @@ class Denoiser(nn.Module):
         self.out = nn.Linear(d, FRAME)
 
     def forward(self, x, t, memory, standing, drop=None):
-        b = x.shape[0]
-        temb = self.time(timestep_embedding(t, self.d))
         if drop is not None:
             keep = (~drop).float()[:, None, None]
             memory = memory * keep + self.null_memory * (1 - keep)
-        tt = self.time_tokens(temb).reshape(b, 2, self.d)
-        st = self.stand(standing)[:, None]
-        cond = torch.cat([memory, tt, st], dim=1)
-        h = self.inp(x) + self.pe
-        for blk in self.blocks:
-            h = blk(h, cond, temb)
-        return self.out(self.norm(h))
+        return self.forward_kv(x, t, self.memory_kv(memory), standing)
 
     def memory_kv(self, memory):
         """Every block's cross-attention keys and values of the music tokens, (B, 150, 2 L d):
@@ -159,7 +151,8 @@ class Denoiser(nn.Module):
         return torch.cat([p(memory) for blk in self.blocks for p in (blk.ca.k, blk.ca.v)], dim=-1)
 
     def forward_kv(self, x, t, memory_kv, standing):
-        """`forward` with the music tokens' keys and values from `memory_kv`: the same value."""
+        """The denoiser over the music tokens' keys and values (`memory_kv`); the timestep and
+        standing-pose tokens are projected here and attended after them."""
         b = x.shape[0]
         temb = self.time(timestep_embedding(t, self.d))
         extra = torch.cat([self.time_tokens(temb).reshape(b, 2, self.d), self.stand(standing)[:, None]], dim=1)
@@ -171,7 +164,7 @@ class Denoiser(nn.Module):
         return self.out(self.norm(h))
 
     def guided_kv(self, x, t, memory_kv, standing, w):
-        """`guided` over `memory_kv`; the null memory's keys and values are constants of the graph."""
+        """Guidance over `memory_kv`; the null memory's keys and values are constants of the graph."""
         b = x.shape[0]
         null = self.memory_kv(self.null_memory).expand(b, -1, -1)
         out = self.forward_kv(torch.cat([x, x]), torch.cat([t, t]), torch.cat([memory_kv, null]),
@@ -181,14 +174,7 @@ class Denoiser(nn.Module):
 
     def guided(self, x, t, memory, standing, w):
         """Classifier-free guidance over a batch of two: uncond + w (cond - uncond)."""
-        b = x.shape[0]
-        xx = torch.cat([x, x])
-        tt = torch.cat([t, t])
-        mm = torch.cat([memory, self.null_memory.expand(b, -1, -1)])
-        ss = torch.cat([standing, standing])
-        out = self.forward(xx, tt, mm, ss)
-        cond, unc = out[:b], out[b:]
-        return unc + w.reshape(-1, 1, 1) * (cond - unc)
+        return self.guided_kv(x, t, self.memory_kv(memory), standing, w)
 
 
 class Normaliser(nn.Module):

@@ -6,8 +6,6 @@
 #![allow(clippy::unwrap_used)] // a test: a failed step should fail loudly
 
 use glam::Quat;
-use pamd::audio::clock::SystemClock;
-use pamd::audio::file_source::{FileSource, PlaybackOptions};
 use pamd::audio::groove::Groove;
 use pamd::audio::live::LiveAudio;
 use pamd::bus::sim::SimTransport;
@@ -63,13 +61,7 @@ fn run(mode: LiveMode) {
         bars: 6,
         rate_hz: 22_050,
     };
-    let source = FileSource::spawn(
-        "groove".into(),
-        groove.render(),
-        groove.rate_hz,
-        SystemClock::new(),
-        PlaybackOptions::default(),
-    );
+    let source = groove.play_as_live();
     let audio = LiveAudio::new(Box::new(source)).unwrap();
     let robot = pamd::robot::load("op3").unwrap();
     let log = Arc::new(Mutex::new(Vec::new()));

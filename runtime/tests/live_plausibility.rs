@@ -6,8 +6,6 @@
 #![allow(clippy::unwrap_used)] // a test: a failed step should fail loudly
 
 use glam::{Quat, Vec3};
-use pamd::audio::clock::SystemClock;
-use pamd::audio::file_source::{FileSource, PlaybackOptions};
 use pamd::audio::groove::Groove;
 use pamd::audio::live::LiveAudio;
 use pamd::bus::sim::SimTransport;
@@ -83,13 +81,7 @@ fn twisted_frames_are_counted_and_pulled_before_the_robot() {
         bars: 4,
         rate_hz: 22_050,
     };
-    let source = FileSource::spawn(
-        "groove".into(),
-        groove.render(),
-        groove.rate_hz,
-        SystemClock::new(),
-        PlaybackOptions::default(),
-    );
+    let source = groove.play_as_live();
     let audio = LiveAudio::new(Box::new(source)).unwrap();
     let robot = pamd::robot::load("op3").unwrap();
     let config = LiveConfig {

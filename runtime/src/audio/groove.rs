@@ -7,6 +7,9 @@
 
 use std::f32::consts::TAU;
 
+use super::clock::SystemClock;
+use super::file_source::{FileSource, PlaybackOptions};
+
 /// What to synthesise.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Groove {
@@ -59,6 +62,17 @@ impl Groove {
     /// Length, seconds.
     pub fn duration_s(&self) -> f64 {
         f64::from(self.bars * 4) * self.beat_period_s()
+    }
+
+    /// The groove played at real-time pace as a live source (what `pamd demo` listens to).
+    pub fn play_as_live(&self) -> FileSource {
+        FileSource::spawn(
+            "groove".into(),
+            self.render(),
+            self.rate_hz,
+            SystemClock::new(),
+            PlaybackOptions::default(),
+        )
     }
 
     /// The mono samples, peak-normalised to 0.8.

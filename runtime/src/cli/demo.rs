@@ -7,8 +7,6 @@
 //! against the true beats, and goals outside the joint limits.
 
 use super::output::{Output, run_player};
-use crate::audio::clock::SystemClock;
-use crate::audio::file_source::{FileSource, PlaybackOptions};
 use crate::audio::groove::Groove;
 use crate::audio::live::LiveAudio;
 use crate::eval::bas::{beat_alignment, seconds_to_frames};
@@ -71,13 +69,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     let dir = crate::model::default_dir();
     let windows = crate::sampler::live::ModelWindows::load(&dir, crate::model::Threads(1), 0)
         .with_context(|| format!("loading the shipped model in {}", dir.display()))?;
-    let source = FileSource::spawn(
-        "groove".into(),
-        groove.render(),
-        groove.rate_hz,
-        SystemClock::new(),
-        PlaybackOptions::default(),
-    );
+    let source = groove.play_as_live();
     let audio = LiveAudio::new(Box::new(source))?;
     let config = LiveConfig {
         mode: LiveMode::Lookahead,

@@ -19,12 +19,13 @@
 //!   plausibility monitor and retargeting (the generation thread's own counter).
 //! - latency: the song is silence then, at `EVENT_S`, the groove; the event's time is when
 //!   its first sample left the source. The first window conditioned on it is the first
-//!   whose feature rows differ from silence; its first new frame is the first servo goal
-//!   that reflects the event, and its latency is the wall time of the output tick that
-//!   played that frame minus the event's time.
+//!   whose feature rows differ from silence; its first new frame played is the first servo
+//!   goal that reflects the event, and its latency is the wall time of the output tick that
+//!   played it minus the event's time.
+//! - start gap: the music time of the first dance tick (the soft start, or the wait for the
+//!   first window); from then on the loop plays frame i at music time i / 30 s.
 //! - BAS: the robot's recorded read-back angles (`pamd::eval::robot_beats`) against the
-//!   song's beats as they were heard: shifted by the measured gap between music start and
-//!   the first dance tick, and in delay mode also by the designed delay (so delay mode is
+//!   song's beats on the music's clock (in delay mode less the designed delay, so it is
 //!   scored as if the loudspeaker were delayed with it). "gen" scores the human dance the
 //!   pipeline generated (before retargeting) on the music's own clock. Offline is
 //!   `pamd generate`'s dance of the same excerpt (same seed), scored the same ways.
@@ -46,6 +47,7 @@ use pamd::eval::plausibility::{PoseScorer, threshold_of};
 use pamd::eval::robot_beats::robot_alignment;
 use pamd::eval::tracking::read_recording;
 use pamd::features::{BEAT, CHROMA, Extractor, FRAME_RATE, FeatureRow, ONSET, SAMPLE_RATE};
+use pamd::live::hops::HopBuffer;
 use pamd::live::{GenerateError, LiveConfig, LiveMode, PlausibilityMonitor, WindowGenerator};
 use pamd::model::{Generation, Manifest, Threads};
 use pamd::motion::{Fps, Metadata, Motion, Pose};
@@ -106,16 +108,12 @@ impl WindowGenerator for Timed {
     }
 }
 
-/// The pipeline's targets, noting when each frame was first played and ticks held after
-/// the dance's first frame.
+/// The pipeline's targets, noting when each frame was first played.
 struct Watched<'a> {
-    inner: &'a mut dyn Targets,
+    inner: &'a mut HopBuffer,
     delay_frames: f64,
     /// Wall time each frame was first played.
     played: Vec<Option<Instant>>,
-    dance_started: Option<Instant>,
-    any_ready: bool,
-    held_after_first: u64,
 }
 
 impl Targets for Watched<'_> {
@@ -129,21 +127,15 @@ impl Targets for Watched<'_> {
 
     fn at(&mut self, t: f64, out: &mut [f32]) -> Target {
         let now = Instant::now();
-        self.dance_started.get_or_insert(now);
         let r = self.inner.at(t, out);
-        match r {
-            Target::Ready => {
-                self.any_ready = true;
-                let x = t * FRAME_RATE - self.delay_frames;
-                if x >= 0.0 {
-                    let i = x.floor() as usize;
-                    if let Some(slot) = self.played.get_mut(i) {
-                        slot.get_or_insert(now);
-                    }
-                }
+        if r == Target::Ready {
+            let music_s = t + self.inner.music_at_dance_start_s().unwrap_or(0.0);
+            let x = music_s * FRAME_RATE - self.delay_frames;
+            if x >= 0.0
+                && let Some(slot) = self.played.get_mut(x.floor() as usize)
+            {
+                slot.get_or_insert(now);
             }
-            Target::Late if self.any_ready => self.held_after_first += 1,
-            _ => {}
         }
         r
     }
@@ -156,7 +148,7 @@ struct LiveRun {
     stage_us: Vec<u64>,
     report: PlayReport,
     held_after_first: u64,
-    /// Dance start minus music start, seconds.
+    /// Music time at the first dance tick (the soft start and the first window), seconds.
     start_gap_s: f64,
     latency_s: Option<f64>,
     robot_bas: Option<BeatAlignment>,
@@ -244,9 +236,6 @@ fn live_run(
         inner: &mut pipeline.targets,
         delay_frames: delay_s * FRAME_RATE,
         played: vec![None; frames],
-        dance_started: None,
-        any_ready: false,
-        held_after_first: 0,
     };
     let stop = AtomicBool::new(false);
     let mut recording = pamd::playback::Recording::with_capacity(
@@ -268,38 +257,30 @@ fn live_run(
         )
         .map_err(|e| e.to_string())?;
     let played = std::mem::take(&mut watched.played);
-    let dance_started = watched.dance_started;
-    let held_after_first = watched.held_after_first;
+    let held_after_first = pipeline.targets.held_after_first();
+    let start_gap_s = pipeline.targets.music_at_dance_start_s().unwrap_or(0.0);
     polling.store(false, Ordering::Relaxed);
     let stage_us = poller.join().unwrap_or_default();
     let dance = pipeline.join();
     let calls = std::mem::take(&mut *calls.lock().map_err(|e| e.to_string())?);
 
-    let start_gap_s = dance_started.map_or(0.0, |d| (d - music_start).as_secs_f64());
     let hop = window / 2;
     let latency_s = event_s.and_then(|e| {
         let k = calls.iter().position(|c| c.heard_music)?;
         let first_new = if k == 0 { 0 } else { k * hop + hop };
-        let at = played.get(first_new).copied().flatten()?;
+        // The first frame of it played (a late window's earliest frames are skipped).
+        let at = played.get(first_new..)?.iter().flatten().next().copied()?;
         Some((at - music_start).as_secs_f64() - e)
     });
     let (robot_bas, gen_bas) = if event_s.is_none() {
         let path = out.join(format!("{}-{mode:?}.npz", song.name));
+        // Delay mode is scored as if the loudspeaker were delayed with the dance.
+        recording.set_music_at_dance_start(start_gap_s - delay_s);
         recording
             .save(&path, &robot, RATE_HZ, &song.name)
             .map_err(|e| e.to_string())?;
         let rec = read_recording(&path).map_err(|e| e.to_string())?;
-        // A beat heard at music time m is at dance tick time m − gap (+ the designed delay).
-        let shift = (delay_s - start_gap_s) * FRAME_RATE;
-        let beats: Vec<usize> = song
-            .beats
-            .iter()
-            .filter_map(|&b| {
-                let f = (b as f64 + shift).round();
-                (f >= 0.0).then_some(f as usize)
-            })
-            .collect();
-        let r = robot_alignment(&rec, &robot, &beats, 0).map_err(|e| e.to_string())?;
+        let r = robot_alignment(&rec, &robot, &song.beats, 0).map_err(|e| e.to_string())?;
         let motion = Motion {
             fps: Fps::CONTRACT,
             poses: dance,

@@ -11,9 +11,11 @@ use pamd::audio::live::LiveAudio;
 use pamd::bus::sim::SimTransport;
 use pamd::bus::{BusConfig, ProtocolBus};
 use pamd::features::{FeatureRow, ONSET};
+use pamd::live::hops::HopBuffer;
 use pamd::live::{GenerateError, LiveConfig, LiveMode, WindowGenerator};
 use pamd::motion::Pose;
 use pamd::playback::{EndReason, Hooks, PlayConfig, Player, Recording, SimWallClock};
+use pamd::robot::Robot;
 use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
@@ -21,10 +23,22 @@ use std::time::Instant;
 /// Each window's `keep` and output.
 type WindowLog = Arc<Mutex<Vec<(Vec<Pose>, Vec<Pose>)>>>;
 
-/// Raises the left arm with the onset envelope; checks nothing itself but logs every
-/// window's `keep` and output so the test can check the inpainting.
+/// Music times (s) at which the right arm is raised for [`PULSE_S`]: irregular, so a dance
+/// played at the wrong offset cannot line up with them.
+const PULSES_S: [f64; 5] = [4.5, 6.0, 8.5, 9.5, 11.0];
+const PULSE_S: f64 = 0.4;
+
+/// Raises the left arm with the onset envelope and the right arm at [`PULSES_S`] of music
+/// time (it counts windows: window k starts at frame 75 k); checks nothing itself but logs
+/// every window's `keep` and output so the test can check the inpainting.
 struct OnsetArm {
     log: WindowLog,
+    windows: usize,
+}
+
+fn pulse_at(frame: usize) -> bool {
+    let t = frame as f64 / 30.0;
+    PULSES_S.iter().any(|&p| t >= p && t < p + PULSE_S)
 }
 
 impl WindowGenerator for OnsetArm {
@@ -44,12 +58,16 @@ impl WindowGenerator for OnsetArm {
             });
         }
         let mut out: Vec<Pose> = keep.to_vec();
-        for row in &features[keep.len()..] {
+        let first = 75 * self.windows + keep.len();
+        for (i, row) in features[keep.len()..].iter().enumerate() {
             let mut p = Pose::standing();
             let lift = (row[ONSET.start] / 4.0).clamp(0.0, 1.0);
             p.rotations[16] = Quat::from_rotation_z(-1.4 + 1.2 * lift);
+            let raise = if pulse_at(first + i) { 0.6 } else { 0.0 };
+            p.rotations[17] = Quat::from_rotation_z(1.4 - raise);
             out.push(p);
         }
+        self.windows += 1;
         self.log.lock().unwrap().push((keep.to_vec(), out.clone()));
         Ok(out)
     }
@@ -73,6 +91,7 @@ fn run(mode: LiveMode) {
         audio,
         Box::new(OnsetArm {
             log: Arc::clone(&log),
+            windows: 0,
         }),
         robot.clone(),
         config,
@@ -133,6 +152,8 @@ fn run(mode: LiveMode) {
         spread > 50.0,
         "{mode:?}: the arm hardly moved ({spread} ticks)"
     );
+    let music_s = groove.duration_s();
+    check_music_clock(&robot, &recording, mode, &pipeline.targets, music_s);
     let windows = log.len();
     drop(log);
     let dance = pipeline.join();
@@ -151,4 +172,56 @@ fn lookahead_mode_dances_to_a_groove() {
 #[test]
 fn delay_mode_dances_to_a_groove() {
     run(LiveMode::Delay);
+}
+
+/// The right arm rises on the music's clock: each rise the robot made in the dance comes
+/// within a few tenths of a second after a pulse (plus the delay), whenever the dance began.
+fn check_music_clock(
+    robot: &Robot,
+    rec: &Recording,
+    mode: LiveMode,
+    targets: &HopBuffer,
+    music_s: f64,
+) {
+    let j = robot
+        .joints
+        .iter()
+        .position(|j| j.name == "r_sho_roll")
+        .unwrap();
+    let start = targets.music_at_dance_start_s().expect("the dance began");
+    let delay = match mode {
+        LiveMode::Delay => LiveConfig::default().delay_s,
+        LiveMode::Lookahead => 0.0,
+    };
+    // Dance rows only (not the soft start, not the ease to rest after the music); the
+    // recording's clock starts with the music, to a few milliseconds.
+    let rows: Vec<(f64, f32)> = (0..rec.len())
+        .map(|i| (f64::from(rec.time(i)), rec.goal_row(i)[j]))
+        .filter(|&(t, _)| t > start + 0.05 && t < music_s + delay)
+        .collect();
+    let (lo, hi) = rows.iter().fold((f32::MAX, f32::MIN), |(lo, hi), &(_, g)| {
+        (lo.min(g), hi.max(g))
+    });
+    assert!(hi - lo > 50.0, "{mode:?}: the right arm hardly moved");
+    let mid = 0.5 * (lo + hi);
+    // The raised side is the one the arm spends less time on.
+    let above = rows.iter().filter(|r| r.1 > mid).count() * 2 < rows.len();
+    let raised = |g: f32| (g > mid) == above;
+    let rises: Vec<f64> = rows
+        .windows(2)
+        .filter(|w| !raised(w[0].1) && raised(w[1].1))
+        .map(|w| w[1].0)
+        .collect();
+    assert!(rises.len() >= 2, "{mode:?}: rises at {rises:?}");
+    for t in &rises {
+        let lag = PULSES_S
+            .iter()
+            .map(|p| t - (p + delay))
+            .min_by(|a, b| a.abs().total_cmp(&b.abs()))
+            .unwrap();
+        assert!(
+            (-0.2..0.5).contains(&lag),
+            "{mode:?}: a rise at {t:.2} s is {lag:.2} s from the nearest pulse (dance began {start:.2} s into the music; rises {rises:?})"
+        );
+    }
 }

@@ -118,6 +118,8 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     let tempo = pipeline.stats.tempo();
     let stats = Arc::clone(&pipeline.stats);
     let failure = pipeline.targets.failure().map(str::to_owned);
+    let held_after_first = pipeline.targets.held_after_first();
+    let music_at_start = pipeline.targets.music_at_dance_start_s().unwrap_or(0.0);
     let dance = pipeline.join();
     if let Some(why) = failure {
         bail!("live mode stopped: {why}");
@@ -182,11 +184,11 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         recording.len()
     );
     println!(
-        "output loop     jitter p50 {:.0} µs  p99 {:.0} µs  max {:.0} µs; {} ticks held waiting for the first window",
+        "output loop     jitter p50 {:.0} µs  p99 {:.0} µs  max {:.0} µs; danced from {music_at_start:.1} s into the music, {} ticks held for the first window, {held_after_first} after it",
         report.wake_late_us.p50,
         report.wake_late_us.p99,
         report.wake_late_us.max,
-        report.late_ticks
+        report.late_ticks - held_after_first
     );
     if let Some(t) = threshold {
         println!(

@@ -44,8 +44,9 @@ pub struct LiveArgs {
     /// delay: on real features, a fixed delay behind the music.
     #[arg(long, value_enum, default_value_t = LiveMode::Lookahead)]
     mode: LiveMode,
-    /// Delay mode: seconds behind the music.
-    #[arg(long, default_value_t = 3.5)]
+    /// Delay mode: seconds behind the music (at least 4.4: a window's 2.5 s of music
+    /// beyond its new frames plus the features' 1.87 s latency; the rest is generation time).
+    #[arg(long, default_value_t = 5.0)]
     delay: f64,
     /// Leg mode of the retargeting.
     #[arg(long, value_enum, default_value_t = LegMode::Stance)]
@@ -141,9 +142,10 @@ pub fn run_with(
     monitor: Option<PlausibilityMonitor>,
 ) -> anyhow::Result<()> {
     let threshold = monitor.as_ref().map(|m| m.threshold());
-    if args.delay.is_nan() || args.delay < 2.5 {
+    if args.delay.is_nan() || args.delay < crate::live::MIN_DELAY_S {
         bail!(
-            "--delay must be at least 2.5 s (a window needs 2.5 s of music beyond the frames it adds), got {}",
+            "--delay must be at least {:.2} s (a window needs 2.5 s of music beyond the frames it adds, and the features come 1.87 s behind the audio), got {}",
+            crate::live::MIN_DELAY_S,
             args.delay
         );
     }
@@ -198,12 +200,14 @@ pub fn run_with(
     status_stop.store(true, Ordering::Relaxed);
     let _ = status.join();
     let failure = pipeline.targets.failure().map(str::to_owned);
+    let held_after_first = pipeline.targets.held_after_first();
+    let music_at_start = pipeline.targets.music_at_dance_start_s().unwrap_or(0.0);
     let stats = Arc::clone(&pipeline.stats);
     pipeline.join();
     eprintln!(
-        "danced {:.1} s; held {} ticks waiting for generation; loop jitter p50 {:.0} µs p99 {:.0} µs max {:.0} µs",
+        "danced {:.1} s from {music_at_start:.1} s into the music; held {} ticks for the first window and {held_after_first} after it; loop jitter p50 {:.0} µs p99 {:.0} µs max {:.0} µs",
         report.ticks as f64 / args.rate,
-        report.late_ticks,
+        report.late_ticks - held_after_first,
         report.wake_late_us.p50,
         report.wake_late_us.p99,
         report.wake_late_us.max
@@ -212,6 +216,13 @@ pub fn run_with(
         && let Some(line) = crate::live::status::plausibility_summary(&stats, t.0)
     {
         eprintln!("{line}");
+    }
+    if let Some(rec) = &mut recording {
+        let delay = match args.mode {
+            LiveMode::Delay => args.delay,
+            LiveMode::Lookahead => 0.0,
+        };
+        rec.set_music_at_dance_start(music_at_start - delay);
     }
     if let (Some(path), Some(rec)) = (&args.record, &recording) {
         let source = args

@@ -1,9 +1,10 @@
 //! Beat alignment of what a robot did: BAS (and its chance level) of a recording's dance
 //! phase, from the robot's own forward kinematics of the read-back angles, against a song.
 //!
-//! The player asks its trajectory for dance tick k at time k / rate (`pamd play`, and live
-//! mode's lookahead), so dance tick k is taken as song time k / rate; the motion is sampled
-//! at 30 fps from those ticks. Where a read-back failed (NaN) the goal stands in.
+//! Dance tick k played song time s0 + k / rate, where s0 is the recording's
+//! `music_at_dance_start_s` (0 for `pamd play`; live mode's music played through the soft
+//! start); the motion is sampled at 30 fps from those ticks and the song's beats are moved
+//! onto them. Where a read-back failed (NaN) the goal stands in.
 
 use super::bas::{BeatAlignment, beat_alignment};
 use super::error::EvalError;
@@ -57,9 +58,10 @@ pub fn robot_alignment(
     seed: u64,
 ) -> Result<BeatAlignment, EvalError> {
     let pts = dance_points(rec, robot)?;
+    let shift = (rec.music_at_dance_start_s * crate::features::FRAME_RATE).round() as i64;
     let beats: Vec<usize> = music_beats
         .iter()
-        .copied()
+        .filter_map(|&b| usize::try_from(b as i64 - shift).ok())
         .filter(|&b| b < pts.len())
         .collect();
     Ok(beat_alignment(&pts, &beats, seed))
@@ -97,6 +99,7 @@ mod tests {
             robot: None,
             joint_names: Vec::new(),
             rate_hz: Some(100.0),
+            music_at_dance_start_s: 0.0,
         };
         let on: Vec<usize> = (0..19).map(|k| 7 + 15 * k).collect();
         let a = robot_alignment(&rec, &robot, &on, 0).expect("aligned");
@@ -104,6 +107,12 @@ mod tests {
         let off: Vec<usize> = on.iter().map(|b| b + 7).collect();
         let b = robot_alignment(&rec, &robot, &off, 0).expect("aligned");
         assert!(b.score < 0.3, "{b:?}");
+        // Danced from song time 7 frames on (live mode after its soft start): the beats 7
+        // frames later are the ones the swing meets.
+        let mut late_start = rec.clone();
+        late_start.music_at_dance_start_s = 7.0 / 30.0;
+        let c = robot_alignment(&late_start, &robot, &off, 0).expect("aligned");
+        assert!(c.score > 0.9, "{c:?}");
         let mut no_rate = rec.clone();
         no_rate.rate_hz = None;
         assert!(matches!(

@@ -34,6 +34,9 @@ pub struct RobotRecording {
     pub joint_names: Vec<String>,
     /// The output loop's rate in `meta`, Hz, if any.
     pub rate_hz: Option<f64>,
+    /// Song time of the dance's first tick, seconds (`meta.music_at_dance_start_s`; 0 where
+    /// absent, as in `pamd play`, whose dance starts the song).
+    pub music_at_dance_start_s: f64,
 }
 
 /// Whether an archive is a robot recording rather than a dance.
@@ -111,9 +114,9 @@ pub fn read_recording(path: &Path) -> Result<RobotRecording, EvalError> {
     } else {
         vec![1; rows]
     };
-    let (robot, joint_names, rate_hz) = match archive.get("meta") {
+    let (robot, joint_names, rate_hz, music_at_dance_start_s) = match archive.get("meta") {
         Ok(meta) => parse_meta(path, meta.bytes())?,
-        Err(_) => (None, Vec::new(), None),
+        Err(_) => (None, Vec::new(), None, 0.0),
     };
     Ok(RobotRecording {
         path: path.into(),
@@ -126,10 +129,11 @@ pub fn read_recording(path: &Path) -> Result<RobotRecording, EvalError> {
         robot,
         joint_names,
         rate_hz,
+        music_at_dance_start_s,
     })
 }
 
-type Meta = (Option<String>, Vec<String>, Option<f64>);
+type Meta = (Option<String>, Vec<String>, Option<f64>, f64);
 
 fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, EvalError> {
     let bad = |got: String| field(path, "meta", "UTF-8 JSON with robot and joints".into(), got);
@@ -151,7 +155,18 @@ fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, EvalError> {
         .get("rate_hz")
         .and_then(|r| r.as_f64())
         .filter(|r| r.is_finite() && *r > 0.0);
-    Ok((robot, joints, rate))
+    let music_start = match value.get("music_at_dance_start_s") {
+        None => 0.0,
+        Some(v) => v.as_f64().filter(|s| s.is_finite()).ok_or_else(|| {
+            field(
+                path,
+                "meta.music_at_dance_start_s",
+                "a finite number of seconds".into(),
+                v.to_string(),
+            )
+        })?,
+    };
+    Ok((robot, joints, rate, music_start))
 }
 
 /// The joint groups tracking error is reported by.

@@ -3,6 +3,7 @@
 
 use crate::playback::{Target, Targets};
 use crossbeam_channel::{Receiver, Sender, TryRecvError};
+use std::time::Instant;
 
 /// A run of retargeted frames: servo angles, radians, frame after frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -25,12 +26,21 @@ pub enum HopMessage {
 /// How many hops the output side holds at once (the current, the next, spares).
 pub const HOP_SLOTS: usize = 4;
 
-/// Frames served to the output loop by time; implements [`Targets`].
+/// Frames served to the output loop by music time; implements [`Targets`].
+///
+/// The loop's dance time starts after its soft start, while the music has been playing
+/// since `music_started`: the first call anchors one to the other, so frame `i` is played
+/// `i / fps` seconds (plus the delay) after the music began, however long the soft start.
 #[derive(Debug)]
 pub struct HopBuffer {
     joints: Vec<String>,
     fps: f64,
     delay_frames: f64,
+    music_started: Instant,
+    /// Music time at dance time 0, seconds; set by the first call.
+    music_at_dance_start: Option<f64>,
+    served_any: bool,
+    held_after_first: u64,
     incoming: Receiver<HopMessage>,
     recycle: Sender<Vec<f32>>,
     slots: [Option<Hop>; HOP_SLOTS],
@@ -39,12 +49,13 @@ pub struct HopBuffer {
 }
 
 impl HopBuffer {
-    /// A buffer for `joints` at `fps` that plays `delay_s` behind the music; spent frame
-    /// storage goes back through `recycle`.
+    /// A buffer for `joints` at `fps` that plays `delay_s` behind the music that began at
+    /// `music_started`; spent frame storage goes back through `recycle`.
     pub fn new(
         joints: Vec<String>,
         fps: f64,
         delay_s: f64,
+        music_started: Instant,
         incoming: Receiver<HopMessage>,
         recycle: Sender<Vec<f32>>,
     ) -> Self {
@@ -52,12 +63,27 @@ impl HopBuffer {
             joints,
             fps,
             delay_frames: delay_s * fps,
+            music_started,
+            music_at_dance_start: None,
+            served_any: false,
+            held_after_first: 0,
             incoming,
             recycle,
             slots: [const { None }; HOP_SLOTS],
             done: None,
             end_frame: 0,
         }
+    }
+
+    /// Music time at which the dance began (after the loop's soft start), seconds.
+    pub fn music_at_dance_start_s(&self) -> Option<f64> {
+        self.music_at_dance_start
+    }
+
+    /// Ticks the loop held because a frame was late, after the first frame was served
+    /// (the wait for the first window is expected and not counted).
+    pub fn held_after_first(&self) -> u64 {
+        self.held_after_first
     }
 
     /// Why generation stopped early, once it has.
@@ -127,20 +153,23 @@ impl Targets for HopBuffer {
     }
 
     fn at(&mut self, t: f64, out: &mut [f32]) -> Target {
-        let x = t * self.fps - self.delay_frames;
+        let started = self.music_started;
+        let offset = *self
+            .music_at_dance_start
+            .get_or_insert_with(|| started.elapsed().as_secs_f64() - t);
+        let x = (t + offset) * self.fps - self.delay_frames;
         let i = x.max(0.0).floor() as usize;
         self.take_incoming(i);
         if self.done.is_some() && i + 1 >= self.end_frame {
             return Target::Ended;
         }
-        if x < 0.0 {
-            return Target::Late;
-        }
-        let (Some(a), b) = (self.frame(i), self.frame(i + 1)) else {
+        let frame = if x < 0.0 { None } else { self.frame(i) };
+        let Some(a) = frame else {
+            self.held_after_first += u64::from(self.served_any);
             return Target::Late;
         };
         let w = (x - i as f64) as f32;
-        match b {
+        match self.frame(i + 1) {
             Some(b) => {
                 for ((o, a), b) in out.iter_mut().zip(a).zip(b) {
                     *o = a + w * (b - a);
@@ -148,6 +177,7 @@ impl Targets for HopBuffer {
             }
             None => out.copy_from_slice(a),
         }
+        self.served_any = true;
         Target::Ready
     }
 }
@@ -161,9 +191,13 @@ mod tests {
     fn serves_frames_across_hops_and_says_when_late_or_done() {
         let (tx, rx) = bounded(8);
         let (back, spent) = bounded(8);
-        let mut buf = HopBuffer::new(vec!["a".into()], 10.0, 0.0, rx, back);
+        let mut buf = HopBuffer::new(vec!["a".into()], 10.0, 0.0, Instant::now(), rx, back);
         let mut out = [0.0f32];
         assert_eq!(buf.at(0.0, &mut out), Target::Late);
+        // The music began just before the dance: frames are values 0, 1, 2, ... so what is
+        // served is the music time in frames.
+        let offset = buf.music_at_dance_start_s().expect("anchored") as f32;
+        assert!((0.0..0.05).contains(&offset), "{offset}");
         tx.send(HopMessage::Hop(Hop {
             start_frame: 0,
             angles: vec![0.0, 1.0, 2.0],
@@ -176,7 +210,7 @@ mod tests {
         .unwrap();
         assert_eq!(buf.at(0.25, &mut out), Target::Ready);
         assert!(
-            (out[0] - 2.5).abs() < 1e-6,
+            (out[0] - (2.5 + 10.0 * offset)).abs() < 1e-4,
             "interpolates across the hop boundary: {}",
             out[0]
         );
@@ -191,5 +225,32 @@ mod tests {
             spent.try_recv().is_ok(),
             "the spent hop came back for reuse"
         );
+        assert_eq!(
+            buf.held_after_first(),
+            1,
+            "the late frame 9, not the wait for frame 0"
+        );
+    }
+
+    #[test]
+    fn plays_frames_on_the_music_clock_however_late_the_dance_starts() {
+        let (tx, rx) = bounded(8);
+        let (back, _spent) = bounded(8);
+        let music_started = Instant::now() - std::time::Duration::from_secs(2);
+        let mut buf = HopBuffer::new(vec!["a".into()], 10.0, 0.5, music_started, rx, back);
+        tx.send(HopMessage::Hop(Hop {
+            start_frame: 0,
+            angles: (0..40).map(|i| i as f32).collect(),
+        }))
+        .unwrap();
+        let mut out = [0.0f32];
+        // The dance starts 2 s into the music, 0.5 s behind it: frame 15, not frame 0.
+        assert_eq!(buf.at(0.0, &mut out), Target::Ready);
+        let offset = buf.music_at_dance_start_s().expect("anchored");
+        assert!((2.0..2.05).contains(&offset), "{offset}");
+        let expected = ((offset - 0.5) * 10.0) as f32;
+        assert!((out[0] - expected).abs() < 1e-4, "{} vs {expected}", out[0]);
+        assert_eq!(buf.at(1.0, &mut out), Target::Ready);
+        assert!((out[0] - (expected + 10.0)).abs() < 1e-4, "{}", out[0]);
     }
 }

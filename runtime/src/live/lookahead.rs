@@ -24,6 +24,25 @@ pub fn extend_by_bars(rows: &mut Vec<FeatureRow>, len: usize, beat_period_frames
     }
 }
 
+/// The features of the window of `len` rows from row `start`: the rows heard so far, and
+/// past them rows predicted by [`extend_by_bars`] from what was heard before, so a window
+/// that starts beyond the last heard row still repeats the music's last bars in phase.
+pub fn window_features(
+    heard: &[FeatureRow],
+    start: usize,
+    len: usize,
+    beat_period_frames: Option<f64>,
+) -> Vec<FeatureRow> {
+    let from = start.min(heard.len().saturating_sub(HISTORY_FRAMES));
+    let mut rows = heard[from..heard.len().min(start + len)].to_vec();
+    extend_by_bars(&mut rows, start + len - from, beat_period_frames);
+    rows.drain(..start - from);
+    rows
+}
+
+/// How much heard music a prediction may draw on: 8 s, two bars at 60 BPM.
+const HISTORY_FRAMES: usize = 240;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -40,5 +59,21 @@ mod tests {
         let mut early: Vec<FeatureRow> = vec![[1.0; crate::features::FEATURE_DIM]; 3];
         extend_by_bars(&mut early, 6, None);
         assert!(early.iter().all(|r| r[0] == 1.0) && early.len() == 6);
+    }
+
+    #[test]
+    fn a_window_past_the_heard_rows_repeats_the_last_bar_in_phase() {
+        let heard: Vec<FeatureRow> = (0..100)
+            .map(|i| [(i % 20) as f32; crate::features::FEATURE_DIM])
+            .collect();
+        // Bars of 20 frames; the window starts 10 frames after the last heard row.
+        let w = window_features(&heard, 110, 30, Some(5.0));
+        assert_eq!(w.len(), 30);
+        for (k, row) in w.iter().enumerate() {
+            assert_eq!(row[0], ((110 + k) % 20) as f32, "row {}", 110 + k);
+        }
+        // Inside the heard rows it is the heard rows.
+        let inside = window_features(&heard, 40, 30, Some(5.0));
+        assert_eq!(inside[..], heard[40..70]);
     }
 }

@@ -14,5 +14,7 @@ pub mod plausibility;
 pub mod status;
 
 pub use generator::{GenerateError, WindowGenerator};
-pub use pipeline::{LiveConfig, LiveMode, LivePipeline, LiveStats, start, start_monitored};
+pub use pipeline::{
+    LiveConfig, LiveMode, LivePipeline, LiveStats, MIN_DELAY_S, start, start_monitored,
+};
 pub use plausibility::{PlausibilityMode, PlausibilityMonitor};

@@ -4,7 +4,7 @@
 
 use super::generator::{GenerateError, WindowGenerator};
 use super::hops::{HOP_SLOTS, Hop, HopBuffer, HopMessage};
-use super::lookahead::extend_by_bars;
+use super::lookahead::window_features;
 use super::plausibility::PlausibilityMonitor;
 use crate::audio::live::{LiveAudio, LiveEvent};
 use crate::features::StreamingExtractor;
@@ -14,7 +14,7 @@ use crate::retarget::human::HumanFrame;
 use crate::retarget::stance::StanceReference;
 use crate::retarget::{LegMode, Options, Retargeter};
 use crate::robot::Robot;
-use crossbeam_channel::{Receiver, Sender, bounded};
+use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, bounded};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::thread::JoinHandle;
@@ -29,6 +29,11 @@ pub enum LiveMode {
     /// Dance on real features only, a fixed delay behind the music.
     Delay,
 }
+
+/// The least delay delay mode can keep: the 2.5 s a window needs beyond its new frames
+/// plus the 56 frames (1.87 s) the streaming features run behind the audio
+/// ([`crate::features::StreamingExtractor`]); generation time comes on top.
+pub const MIN_DELAY_S: f64 = 2.5 + 56.0 / FRAME_RATE;
 
 /// Live-mode settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -48,7 +53,7 @@ impl Default for LiveConfig {
     fn default() -> Self {
         LiveConfig {
             mode: LiveMode::Lookahead,
-            delay_s: 3.5,
+            delay_s: 5.0,
             lead_s: 0.8,
             legs: LegMode::Stance,
         }
@@ -123,6 +128,9 @@ impl LivePipeline {
     }
 }
 
+/// Feature rows the first lookahead window waits for: 2 s, enough for a first tempo.
+const FIRST_WINDOW_ROWS: usize = 60;
+
 enum FeatureMessage {
     Rows(Vec<FeatureRow>),
     Done(Option<String>),
@@ -161,7 +169,7 @@ pub fn start_monitored(
         LiveMode::Delay => config.delay_s,
         LiveMode::Lookahead => 0.0,
     };
-    let targets = HopBuffer::new(joints, FRAME_RATE, delay_s, hops_rx, recycle_tx);
+    let targets = HopBuffer::new(joints, FRAME_RATE, delay_s, started, hops_rx, recycle_tx);
 
     let s = Arc::clone(&stats);
     let features = std::thread::Builder::new()
@@ -263,7 +271,10 @@ impl Generation {
     fn run(&mut self, rows_rx: &Receiver<FeatureMessage>, hops_tx: &Sender<HopMessage>) {
         let window = self.generator.window_frames();
         let hop = window / 2;
-        let lead = (self.config.lead_s * FRAME_RATE).round() as usize;
+        let delay_s = match self.config.mode {
+            LiveMode::Delay => self.config.delay_s,
+            LiveMode::Lookahead => 0.0,
+        };
         let retargeter = Retargeter::new(
             &self.robot,
             Options {
@@ -281,17 +292,33 @@ impl Generation {
             // Window k covers frames [k·hop, k·hop + window); it delivers all of them the
             // first time and its second half afterwards.
             let first_new = if k == 0 { 0 } else { k * hop + hop };
-            let needed_rows = match self.config.mode {
-                LiveMode::Delay => k * hop + window,
-                LiveMode::Lookahead => (first_new.saturating_sub(lead))
-                    .max(2 * 30)
-                    .min(k * hop + window),
-            };
-            while rows.len() < needed_rows && ended.is_none() {
-                match rows_rx.recv() {
+            let all_rows = k * hop + window;
+            let due_s = first_new as f64 / FRAME_RATE + delay_s;
+            // Delay mode waits for every row of the window. Lookahead starts the window
+            // `lead_s` before its first new frame is due, on the rows heard by then (the
+            // features run 1.87 s behind the audio), once there are enough for a tempo.
+            loop {
+                let heard = rows.len();
+                let wait = match self.config.mode {
+                    _ if heard >= all_rows || ended.is_some() => break,
+                    LiveMode::Delay => Duration::from_secs(1),
+                    LiveMode::Lookahead if heard < FIRST_WINDOW_ROWS => Duration::from_secs(1),
+                    LiveMode::Lookahead => {
+                        let start_s = due_s - self.config.lead_s;
+                        let now_s = self.started.elapsed().as_secs_f64();
+                        if now_s >= start_s {
+                            break;
+                        }
+                        Duration::from_secs_f64(start_s - now_s)
+                    }
+                };
+                match rows_rx.recv_timeout(wait) {
                     Ok(FeatureMessage::Rows(mut r)) => rows.append(&mut r),
                     Ok(FeatureMessage::Done(why)) => ended = Some(why),
-                    Err(_) => ended = Some(Some("the features thread stopped".into())),
+                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Disconnected) => {
+                        ended = Some(Some("the features thread stopped".into()));
+                    }
                 }
             }
             if let Some(Some(why)) = &ended {
@@ -303,10 +330,8 @@ impl Generation {
                 return;
             }
             let began = Instant::now();
-            let mut features: Vec<FeatureRow> =
-                rows[(k * hop).min(rows.len())..rows.len().min(k * hop + window)].to_vec();
             let period = self.stats.tempo().map(|bpm| 60.0 / bpm * FRAME_RATE);
-            extend_by_bars(&mut features, window, period);
+            let features = window_features(&rows, k * hop, window, period);
             let keep = if k == 0 { &[][..] } else { &previous[hop..] };
             let mut poses = match self.generator.generate(&features, keep) {
                 Ok(p) if p.len() == window => p,
@@ -359,12 +384,7 @@ impl Generation {
                 .last_generation_us
                 .store(spent.as_micros() as u64, Ordering::Relaxed);
             self.stats.windows.fetch_add(1, Ordering::Relaxed);
-            let due = first_new as f64 / FRAME_RATE
-                + match self.config.mode {
-                    LiveMode::Delay => self.config.delay_s,
-                    LiveMode::Lookahead => 0.0,
-                };
-            let headroom_ms = (due - self.started.elapsed().as_secs_f64()) * 1000.0;
+            let headroom_ms = (due_s - self.started.elapsed().as_secs_f64()) * 1000.0;
             self.stats
                 .headroom_ms_offset
                 .store((headroom_ms + 1e6).max(1.0) as u64, Ordering::Relaxed);

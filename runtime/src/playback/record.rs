@@ -24,6 +24,7 @@ pub struct Recording {
     goal: Vec<f32>,
     present: Vec<f32>,
     dropped: u64,
+    music_at_dance_start_s: f64,
 }
 
 impl Recording {
@@ -37,6 +38,7 @@ impl Recording {
             goal: Vec::with_capacity(ticks * joints),
             present: Vec::with_capacity(ticks * joints),
             dropped: 0,
+            music_at_dance_start_s: 0.0,
         }
     }
 
@@ -77,6 +79,14 @@ impl Recording {
         &self.goal[i * self.joints..(i + 1) * self.joints]
     }
 
+    /// Say which song time the dance's first tick played, seconds (0 for `pamd play`, where
+    /// the dance starts the song; live mode's music has played through the soft start; in
+    /// delay mode the song time of the frames played, so less the delay). Saved as
+    /// `meta.music_at_dance_start_s`, which `pamd eval --record` puts the beats on.
+    pub fn set_music_at_dance_start(&mut self, seconds: f64) {
+        self.music_at_dance_start_s = seconds;
+    }
+
     /// Time of row `i`, seconds.
     pub fn time(&self, i: usize) -> f32 {
         self.t[i]
@@ -108,7 +118,7 @@ impl Recording {
         };
         let ids: Vec<f32> = robot.joints.iter().map(|jt| f32::from(jt.id.0)).collect();
         let meta = format!(
-            "{{\"robot\":{:?},\"joints\":[{}],\"rate_hz\":{rate_hz},\"source\":{:?},\"dropped_rows\":{}}}",
+            "{{\"robot\":{:?},\"joints\":[{}],\"rate_hz\":{rate_hz},\"source\":{:?},\"dropped_rows\":{},\"music_at_dance_start_s\":{}}}",
             robot.name,
             robot
                 .joints
@@ -117,7 +127,8 @@ impl Recording {
                 .collect::<Vec<_>>()
                 .join(","),
             source,
-            self.dropped
+            self.dropped,
+            self.music_at_dance_start_s
         );
         let (goal_rad, present_rad) = (to_rad(&self.goal), to_rad(&self.present));
         use crate::motion::io::npz::{Member, write};

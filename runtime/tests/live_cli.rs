@@ -70,6 +70,24 @@ fn live_mode_dances_a_file_played_as_live() {
     assert!(
         !bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("/nonexistent.wav")
     );
+    // The recording says where in the music the dance began (after the first window).
+    let meta = String::from_utf8(r.get("meta").unwrap().bytes().to_vec()).unwrap();
+    let meta: serde_json::Value = serde_json::from_str(&meta).unwrap();
+    let began = meta["music_at_dance_start_s"].as_f64().unwrap();
+    assert!((2.0..8.0).contains(&began), "{meta}");
+    // Delay mode cannot keep a delay shorter than a window's look-ahead and the features'.
+    let short = Command::new(PAMD)
+        .args([
+            "live", "--robot", "op3", "--sim", "--mode", "delay", "--delay", "3", "--input",
+        ])
+        .arg(&song)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&short.stderr);
+    assert!(
+        !short.status.success() && err.contains("--delay must be at least 4.37 s"),
+        "{err}"
+    );
 }
 
 #[test]

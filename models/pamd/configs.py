@@ -39,7 +39,11 @@ CONFIGS = {
                    ndf_hidden=32, batch=4, lr=1e-3, ndf_steps=5, steps=3, ckpt_every_s=1e9),
     "small": Config("small", d_model=128, layers=4, heads=4, ff=512, music_layers=2,
                     ndf_joint_dim=6, ndf_hidden=256, batch=16, lr=5e-4, ndf_steps=1500,
-                    steps=200000, ckpt_every_s=180.0),
+                    steps=200000, ckpt_every_s=180.0,
+                    # Guidance 2 (EDGE's) did not pay for its second pass on this model: on the 6
+                    # held-out songs (first 60 s, runtime path) weight 1 scored BAS 0.222 vs
+                    # 0.216, PFC 0.50 vs 0.58, diversity 0.27 vs 0.26 (model card).
+                    guidance=1.0),
     # EDGE's published denoiser size (8 layers, d_model 512, 8 heads, ff 1024), batch 512 over
     # GPUs with torchrun. Untested here: no GPU on the training machine.
     "paper": Config("paper", d_model=512, layers=8, heads=8, ff=1024, music_layers=2,

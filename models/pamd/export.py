@@ -39,6 +39,17 @@ class StepGraph(nn.Module):
         return self.m.denoiser.guided_kv(x_t, t, memory, standing, guidance)
 
 
+class CondStepGraph(nn.Module):
+    """The conditioned pass alone: the step at guidance weight 1, at half the guided cost."""
+
+    def __init__(self, m):
+        super().__init__()
+        self.m = m
+
+    def forward(self, x_t, t, memory, standing):
+        return self.m.denoiser.forward_kv(x_t, t, memory, standing)
+
+
 class RefinerGraph(nn.Module):
     def __init__(self, m):
         super().__init__()
@@ -98,6 +109,7 @@ def default_first():
 GRAPHS = {
     "music_encoder": (MusicGraph, ["features"], ["memory"], None),
     "denoiser_step": (StepGraph, ["x_t", "t", "memory", "standing", "guidance"], ["x0"], None),
+    "denoiser_step_cond": (CondStepGraph, ["x_t", "t", "memory", "standing"], ["x0"], None),
     "refiner": (RefinerGraph, ["x0"], ["refined"], None),
     "pose_prior": (PriorGraph, ["quats"], ["distance"], {"quats": {0: "n"}, "distance": {0: "n"}}),
 }
@@ -215,6 +227,19 @@ inputs = [
   {{ name = "memory", shape = [1, {WINDOW}, {mw}], note = "music_encoder output" }},
   {{ name = "standing", shape = [1, {FRAME}], note = "normalised standing pose (PMG)" }},
   {{ name = "guidance", shape = [1], note = "classifier-free guidance weight w" }},
+]
+outputs = [ {{ name = "x0", shape = [1, {WINDOW}, {FRAME}], note = "normalised, unclamped" }} ]
+
+[graphs.denoiser_step_cond]
+file = "denoiser_step_cond.onnx"
+once_per = "denoising step at guidance 1"
+# The conditioned pass alone (no batch of two): what denoiser_step gives at guidance = 1,
+# at half its cost. The runtime uses it whenever the weight is 1.
+inputs = [
+  {{ name = "x_t", shape = [1, {WINDOW}, {FRAME}], note = "normalised noisy window" }},
+  {{ name = "t", shape = [1], note = "timestep in [0, T), as float32" }},
+  {{ name = "memory", shape = [1, {WINDOW}, {mw}], note = "music_encoder output" }},
+  {{ name = "standing", shape = [1, {FRAME}], note = "normalised standing pose (PMG)" }},
 ]
 outputs = [ {{ name = "x0", shape = [1, {WINDOW}, {FRAME}], note = "normalised, unclamped" }} ]
 

@@ -50,6 +50,8 @@ def reference(cfg, m, sessions, out: Path, height):
     noise = np.random.default_rng(7).standard_normal((1, 150, 151)).astype(np.float32)
     ac = alphas_cumprod(cfg.T)
     w = np.array([cfg.guidance], dtype=np.float32)
+    # The guided graph at a weight other than 1, whatever the default.
+    w_guided = np.array([2.0], dtype=np.float32)
     with torch.no_grad():
         # The reference runs the training-time path (softmax, keys projected inside every
         # step); the exported graphs' memory is the keys and values the runtime passes on.
@@ -63,12 +65,16 @@ def reference(cfg, m, sessions, out: Path, height):
                                    torch.from_numpy(standing), torch.from_numpy(w))
             if i == 0:
                 step_x0 = x0.numpy()
+                step_x0_guided = m.denoiser.guided(x, torch.tensor([float(t)]), tokens,
+                                                   torch.from_numpy(standing),
+                                                   torch.from_numpy(w_guided)).numpy()
             x0 = x0.clamp(-1, 1)
             x = ddim_update(x, x0, t, ts[i + 1] if i + 1 < len(ts) else -1, ac)
         sampled = x.numpy()
         refined = m.refiner(x).numpy()
     files = {"features": feats, "memory": memory, "standing": standing, "noise": noise,
              "guidance": w, "step_t": np.array([float(ts[0])], dtype=np.float32), "step_x0": step_x0,
+             "guidance_guided": w_guided, "step_x0_guided": step_x0_guided,
              "timesteps": np.array(ts, dtype=np.float32), "sampled": sampled, "refined": refined,
              "prior_quats": ex["quats"].numpy(), "prior_distance": m.ndf(ex["quats"]).detach().numpy()}
     for k, v in files.items():
@@ -78,8 +84,9 @@ def reference(cfg, m, sessions, out: Path, height):
 Written by `python -m pamd.parity --config {cfg.name} --reference` from models/. Inputs:
 `features` (1,150,35, raw `pamd features` of held-out DANCE_W_5 frames 300..450 where the
 cache has it), `standing` (1,151, normalised), `noise` (x_T, 1,150,151, numpy seed 7),
-`guidance` (1). One step: denoiser_step(noise, step_t, memory, standing, guidance) = `step_x0`
-(unclamped). Full run: DDIM with {REFERENCE_STEPS} steps at `timesteps` (see manifest [schedule]) from
+`guidance` (1, the manifest's default). One step: denoiser_step(noise, step_t, memory,
+standing, guidance) = `step_x0` (unclamped); at weight `guidance_guided` (2) = `step_x0_guided`
+(at weight 1 the runtime runs denoiser_step_cond, the conditioned pass alone). Full run: DDIM with {REFERENCE_STEPS} steps at `timesteps` (see manifest [schedule]) from
 `noise` gives `sampled`; refiner(sampled) = `refined`. Pose prior: pose_prior(`prior_quats`) =
 `prior_distance`. `memory` = music_encoder(`features`).
 """)

@@ -49,7 +49,7 @@ def test_tiny_trains_exports_and_matches_onnx(tmp_path):
     out = tmp_path / "export"
     subprocess.run([py, "-m", "pamd.export", "--config", "tiny", "--out", str(out)], cwd=HERE,
                    env=env, check=True)
-    for name in ["music_encoder", "denoiser_step", "refiner", "pose_prior"]:
+    for name in ["music_encoder", "denoiser_step", "denoiser_step_cond", "refiner", "pose_prior"]:
         assert (out / f"{name}.onnx").stat().st_size > 1000
     assert "[graphs.denoiser_step]" in (out / "manifest.toml").read_text()
     r = subprocess.run([py, "-m", "pamd.parity", "--config", "tiny", "--dir", str(out), "--max", "1e-4"],

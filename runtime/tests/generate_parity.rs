@@ -85,8 +85,37 @@ fn each_graph_matches_pytorch() {
         .predict(&noise, Timestep(t[0] as u32), &memory_ref, w[0], &mut x0)
         .unwrap();
     let d = max_diff(x0.as_slice(), batch(&r, "step_x0").as_slice());
-    eprintln!("denoiser_step: max abs diff {d:.2e}");
-    assert!(d < GRAPH_TOLERANCE, "denoiser_step differs by {d}");
+    let graph = match (w[0] == 1.0, denoiser.has_conditioned_step()) {
+        (true, true) => "denoiser_step_cond",
+        _ => "denoiser_step",
+    };
+    eprintln!("{graph} at guidance {}: max abs diff {d:.2e}", w[0]);
+    assert!(d < GRAPH_TOLERANCE, "{graph} differs by {d}");
+    // The guided graph at another weight, and at weight 1 the same as the conditioned pass.
+    if r.join("step_x0_guided.npy").exists() {
+        let (_, wg) = load(&r, "guidance_guided");
+        denoiser
+            .predict(&noise, Timestep(t[0] as u32), &memory_ref, wg[0], &mut x0)
+            .unwrap();
+        let d = max_diff(x0.as_slice(), batch(&r, "step_x0_guided").as_slice());
+        eprintln!("denoiser_step at guidance {}: max abs diff {d:.2e}", wg[0]);
+        assert!(d < GRAPH_TOLERANCE, "denoiser_step differs by {d}");
+    }
+    if denoiser.has_conditioned_step() {
+        let mut alone = WindowBatch::zeros(1, 150, 151);
+        denoiser
+            .predict(&noise, Timestep(t[0] as u32), &memory_ref, 1.0, &mut alone)
+            .unwrap();
+        denoiser
+            .predict_guided(&noise, Timestep(t[0] as u32), &memory_ref, 1.0, &mut x0)
+            .unwrap();
+        let d = max_diff(x0.as_slice(), alone.as_slice());
+        eprintln!("conditioned pass against the guided graph at weight 1: max abs diff {d:.2e}");
+        assert!(
+            d < GRAPH_TOLERANCE,
+            "the two step graphs differ by {d} at weight 1"
+        );
+    }
 
     let (shape, quats) = load(&r, "prior_quats");
     let (_, distance_ref) = load(&r, "prior_distance");

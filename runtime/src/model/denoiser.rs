@@ -1,7 +1,8 @@
 //! The denoiser step: the guided x0 prediction for noisy windows at a diffusion time, with
-//! the music memory and the standing-pose prior token (PMG) as conditions. The graph runs the
-//! conditioned and unconditioned (learned null memory) passes as one batch of two inside and
-//! returns `uncond + w (cond - uncond)`, so guidance costs one call.
+//! the music memory and the standing-pose prior token (PMG) as conditions. The guided graph
+//! runs the conditioned and unconditioned (learned null memory) passes as one batch of two
+//! inside and returns `uncond + w (cond - uncond)`, so guidance costs one call; at w = 1 that
+//! is the conditioned pass alone, which `denoiser_step_cond` runs at half the cost.
 
 use super::batch::WindowBatch;
 use super::chunks::Chunks;
@@ -17,6 +18,7 @@ use crate::sampler::schedule::Timestep;
 #[derive(Debug)]
 pub struct Denoiser {
     plan: OnnxPlan,
+    conditioned: Option<OnnxPlan>,
     chunks: Chunks,
     frames: usize,
     width: usize,
@@ -36,8 +38,8 @@ impl Denoiser {
         threads: Threads,
     ) -> Result<Self, ModelError> {
         let spec = &manifest.graphs.denoiser_step;
-        let plan = plan(manifest, "denoiser_step", spec, windows, 5, 1, threads)?;
-        let b = batch_of(&plan);
+        let guided = plan(manifest, "denoiser_step", spec, windows, 5, 1, threads)?;
+        let b = batch_of(&guided);
         let f = manifest.window;
         let expected = [
             vec![b, f, FRAME_LEN],
@@ -54,19 +56,42 @@ impl Denoiser {
                     spec.inputs[i].name
                 ),
                 want,
-                plan.input_shape(i),
+                guided.input_shape(i),
             )?;
         }
         expect_shape(
             manifest,
             "graphs.denoiser_step.outputs[0].shape".into(),
             &[b, f, FRAME_LEN],
-            plan.output_shape(0),
+            guided.output_shape(0),
         )?;
+        let conditioned = match &manifest.graphs.denoiser_step_cond {
+            Some(spec) => {
+                let key = "denoiser_step_cond";
+                let cond = plan(manifest, key, spec, windows, 4, 1, threads)?;
+                for (i, want) in expected[..4].iter().enumerate() {
+                    expect_shape(
+                        manifest,
+                        format!("graphs.{key}.inputs[{i}] ('{}').shape", spec.inputs[i].name),
+                        want,
+                        cond.input_shape(i),
+                    )?;
+                }
+                expect_shape(
+                    manifest,
+                    format!("graphs.{key}.outputs[0].shape"),
+                    &[b, f, FRAME_LEN],
+                    cond.output_shape(0),
+                )?;
+                Some(cond)
+            }
+            None => None,
+        };
         let standing = WindowBatch::from_vec(windows, 1, FRAME_LEN, standing.repeat(windows))
             .map_err(|e| manifest.contract("standing pose", FRAME_LEN, e))?;
         Ok(Self {
-            plan,
+            plan: guided,
+            conditioned,
             chunks: Chunks::new(b, windows),
             frames: f,
             width,
@@ -81,13 +106,45 @@ impl Denoiser {
         self.chunks.windows()
     }
 
-    /// The guided x0 of every window of `x_t` at time `t`, into `x0` (unclamped).
+    /// Whether guidance 1 runs the conditioned pass alone (the model has that graph).
+    pub fn has_conditioned_step(&self) -> bool {
+        self.conditioned.is_some()
+    }
+
+    /// The guided x0 of every window of `x_t` at time `t`, into `x0` (unclamped): at
+    /// guidance 1 through the conditioned-only graph where the model has one.
     pub fn predict(
         &mut self,
         x_t: &WindowBatch,
         t: Timestep,
         music: &MusicTokens,
         guidance: f32,
+        x0: &mut WindowBatch,
+    ) -> Result<(), ModelError> {
+        let alone = guidance == 1.0 && self.conditioned.is_some();
+        self.run(x_t, t, music, guidance, alone, x0)
+    }
+
+    /// [`Self::predict`] through the guided graph whatever the weight (to check one graph
+    /// against the other).
+    pub fn predict_guided(
+        &mut self,
+        x_t: &WindowBatch,
+        t: Timestep,
+        music: &MusicTokens,
+        guidance: f32,
+        x0: &mut WindowBatch,
+    ) -> Result<(), ModelError> {
+        self.run(x_t, t, music, guidance, false, x0)
+    }
+
+    fn run(
+        &mut self,
+        x_t: &WindowBatch,
+        t: Timestep,
+        music: &MusicTokens,
+        guidance: f32,
+        conditioned_only: bool,
         x0: &mut WindowBatch,
     ) -> Result<(), ModelError> {
         let w = self.chunks.windows();
@@ -107,11 +164,21 @@ impl Denoiser {
         }
         self.t.as_mut_slice().fill(t.0 as f32);
         self.guidance.as_mut_slice().fill(guidance);
-        let plan = &mut self.plan;
-        self.chunks.run(
-            &[x_t, &self.t, music, &self.standing, &self.guidance],
-            x0,
-            |ins, out| plan.run(ins, &mut [out]),
-        )
+        match (&mut self.conditioned, conditioned_only) {
+            (Some(cond), true) => {
+                self.chunks
+                    .run(&[x_t, &self.t, music, &self.standing], x0, |ins, out| {
+                        cond.run(ins, &mut [out])
+                    })
+            }
+            _ => {
+                let plan = &mut self.plan;
+                self.chunks.run(
+                    &[x_t, &self.t, music, &self.standing, &self.guidance],
+                    x0,
+                    |ins, out| plan.run(ins, &mut [out]),
+                )
+            }
+        }
     }
 }

@@ -55,13 +55,17 @@ pub struct GraphSpec {
     pub outputs: Vec<TensorSpec>,
 }
 
-/// The four graphs.
+/// The graphs: four, and an optional fifth (the conditioned-only step).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 pub struct Graphs {
     /// Raw features to music memory, once per window.
     pub music_encoder: GraphSpec,
     /// One guided x0 prediction (both guidance passes inside), once per step.
     pub denoiser_step: GraphSpec,
+    /// The conditioned pass alone, run instead of `denoiser_step` at guidance 1 (half the
+    /// cost); optional, as older exports lack it.
+    #[serde(default)]
+    pub denoiser_step_cond: Option<GraphSpec>,
     /// Foot-contact refinement (MRFC), once per window after sampling.
     pub refiner: GraphSpec,
     /// Pose-NDF plausibility distance.

@@ -1,6 +1,7 @@
 //! Offline generation speed with the shipped model: seconds of dance per second of compute
-//! on one thread and two, the time per stage (features, encoder, steps, refiner, retarget
-//! onto the OP3), and the same ONNX graphs under onnxruntime (Python, same threads, same
+//! on one thread and two at the default guidance, and on one thread at w = 2 (the guided
+//! graph's batch of two); the time per stage (features, encoder, steps, refiner, retarget
+//! onto the OP3), and the same ONNX graph under onnxruntime (Python, same threads, same
 //! run) per denoising step.
 //!
 //!     cargo bench -p pamd --bench generate [-- SECONDS]
@@ -43,6 +44,7 @@ fn groove(seconds: f64) -> Vec<f32> {
 
 struct Row {
     threads: usize,
+    guidance: f32,
     dance_s: f64,
     features: Duration,
     encoder: Duration,
@@ -53,7 +55,7 @@ struct Row {
     retarget: Duration,
 }
 
-fn run(dir: &Path, samples: &[f32], threads: usize) -> Row {
+fn run(dir: &Path, samples: &[f32], threads: usize, guidance: Option<f32>) -> Row {
     let manifest = Manifest::load(dir).expect("manifest");
     let music = prepare_music(samples.to_vec(), None, manifest.window).expect("window");
     let start = Instant::now();
@@ -62,7 +64,10 @@ fn run(dir: &Path, samples: &[f32], threads: usize) -> Row {
     let models =
         Generation::from_manifest(manifest, music.plan.count, Threads(threads)).expect("models");
     let mut generator = Generator::new(models, music.plan).expect("generator");
-    let options = generator.default_options();
+    let mut options = generator.default_options();
+    if let Some(w) = guidance {
+        options.guidance = w;
+    }
     let dance = generator
         .dance(
             &features.rows,
@@ -81,6 +86,7 @@ fn run(dir: &Path, samples: &[f32], threads: usize) -> Row {
     std::hint::black_box(&trajectory);
     Row {
         threads,
+        guidance: options.guidance,
         dance_s: dance.motion.len() as f64 / dance.motion.fps.get(),
         features: features_time,
         encoder: dance.times.encoder,
@@ -92,8 +98,9 @@ fn run(dir: &Path, samples: &[f32], threads: usize) -> Row {
     }
 }
 
-/// onnxruntime's time per denoising step for one window, ms, from the Python script.
-fn onnxruntime_step_ms(dir: &Path, threads: usize) -> Option<f64> {
+/// onnxruntime's time per denoising step for one window at `guidance`, ms, from the Python
+/// script (the graph the runtime runs at that weight).
+fn onnxruntime_step_ms(dir: &Path, threads: usize, guidance: f32) -> Option<f64> {
     let python = std::env::var_os("PAMD_ORT_PYTHON")
         .map(PathBuf::from)
         .unwrap_or_else(|| {
@@ -111,6 +118,7 @@ fn onnxruntime_step_ms(dir: &Path, threads: usize) -> Option<f64> {
         .arg(&script)
         .arg(dir)
         .arg(threads.to_string())
+        .arg(guidance.to_string())
         .output()
         .ok()?;
     if !out.status.success() {
@@ -144,17 +152,19 @@ fn main() {
         None => groove(seconds),
     };
     println!(
-        "| threads | dance s | windows | features s | encoder s | steps s | tract ms/step/window | onnxruntime ms/step/window | refiner s | retarget s | x real time |"
+        "| threads | guidance | dance s | windows | features s | encoder s | steps s | tract ms/step/window | onnxruntime ms/step/window | refiner s | retarget s | x real time |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
-    for threads in [1, 2] {
-        let r = run(&dir, &samples, threads);
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for (threads, guidance) in [(1, None), (2, None), (1, Some(2.0))] {
+        let r = run(&dir, &samples, threads, guidance);
         let compute = r.features + r.encoder + r.steps + r.refiner;
         let per_step = ms(r.steps) / (r.step_count * r.windows) as f64;
-        let ort = onnxruntime_step_ms(&dir, threads).map_or("-".to_string(), |v| format!("{v:.2}"));
+        let ort = onnxruntime_step_ms(&dir, threads, r.guidance)
+            .map_or("-".to_string(), |v| format!("{v:.2}"));
         println!(
-            "| {} | {:.1} | {} | {:.3} | {:.3} | {:.3} ({} steps) | {:.2} | {} | {:.3} | {:.3} | {:.1} |",
+            "| {} | {} | {:.1} | {} | {:.3} | {:.3} | {:.3} ({} steps) | {:.2} | {} | {:.3} | {:.3} | {:.1} |",
             r.threads,
+            r.guidance,
             r.dance_s,
             r.windows,
             r.features.as_secs_f64(),

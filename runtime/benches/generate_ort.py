@@ -1,7 +1,8 @@
 """The shipped denoiser step under onnxruntime with a given thread count: mean ms per call,
-the comparison column of `cargo bench -p pamd --bench generate`.
+the comparison column of `cargo bench -p pamd --bench generate`. At guidance 1 it times the
+conditioned-only graph where the model has one, as the runtime runs it.
 
-    python runtime/benches/generate_ort.py MODEL_DIR THREADS
+    python runtime/benches/generate_ort.py MODEL_DIR THREADS [GUIDANCE]
 """
 
 import sys
@@ -17,7 +18,10 @@ def main():
     model = Path(sys.argv[1])
     threads = int(sys.argv[2])
     manifest = tomllib.loads((model / "manifest.toml").read_text())
-    spec = manifest["graphs"]["denoiser_step"]
+    guidance = float(sys.argv[3]) if len(sys.argv) > 3 else manifest["defaults"]["guidance"]
+    graphs = manifest["graphs"]
+    alone = guidance == 1.0 and "denoiser_step_cond" in graphs
+    spec = graphs["denoiser_step_cond" if alone else "denoiser_step"]
     so = ort.SessionOptions()
     so.intra_op_num_threads = threads
     so.inter_op_num_threads = 1
@@ -28,7 +32,8 @@ def main():
         shape = [d if isinstance(d, int) else 1 for d in t["shape"]]
         feed[t["name"]] = rng.standard_normal(shape).astype(np.float32)
     feed["t"] = np.full(feed["t"].shape, 500.0, np.float32)
-    feed["guidance"] = np.full(feed["guidance"].shape, 2.0, np.float32)
+    if "guidance" in feed:
+        feed["guidance"] = np.full(feed["guidance"].shape, guidance, np.float32)
     for _ in range(3):
         session.run(None, feed)
     reps = 30

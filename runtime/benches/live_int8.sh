@@ -14,14 +14,14 @@ cp models/small/*.npy models/small/manifest.toml "$out"/
 import sys
 from onnxruntime.quantization import QuantType, quantize_dynamic
 out = sys.argv[1]
-for g in ["music_encoder", "denoiser_step", "refiner", "pose_prior"]:
+for g in ["music_encoder", "denoiser_step", "denoiser_step_cond", "refiner", "pose_prior"]:
     quantize_dynamic(f"models/small/{g}.onnx", f"{out}/{g}.onnx",
                      weight_type=QuantType.QInt8, op_types_to_quantize=["MatMul", "Gemm"])
 PY
 echo "wrote $out"
 # tract cannot analyse the quantised refiner (its Einsum); a second variant quantises only the
-# denoiser step, where the time goes, and keeps the other graphs f32.
+# denoiser step graphs, where the time goes, and keeps the other graphs f32.
 step=target/live-bench/small-int8-step
 rm -rf "$step" && cp -r models/small "$step" && rm -rf "$step/reference"
-cp "$out/denoiser_step.onnx" "$step/denoiser_step.onnx"
+cp "$out/denoiser_step.onnx" "$out/denoiser_step_cond.onnx" "$step/"
 echo "wrote $step"

@@ -168,3 +168,91 @@ fn online_tracker_f_measure_on_mma_grooves() {
         "below F 0.85 or octave errors: {failures:?}"
     );
 }
+
+/// A thrash-style pattern synthesised here at the feature rate: a kick (a 60 Hz tone
+/// falling to 45 Hz, 150 ms) on every beat and a louder noise burst (snare and hat, 80 ms)
+/// on every half-beat, so the full band's strongest pulse is the off-beat.
+fn kick_and_off_beat_snare(bpm: f64, seconds: f64) -> Vec<f32> {
+    let rate = FEATURE_RATE as f64;
+    let period = 60.0 / bpm;
+    let mut out = vec![0.0f32; (seconds * rate) as usize];
+    let mut noise = 0x2545_f491u32;
+    for (i, y) in out.iter_mut().enumerate() {
+        let t = i as f64 / rate;
+        let since_beat = t % period;
+        let kick = if since_beat < 0.15 {
+            let f = 45.0 + 15.0 * (-since_beat / 0.03).exp();
+            (std::f64::consts::TAU * f * since_beat).sin() * (-since_beat / 0.05).exp()
+        } else {
+            0.0
+        };
+        noise ^= noise << 13;
+        noise ^= noise >> 17;
+        noise ^= noise << 5;
+        let white = noise as f64 / u32::MAX as f64 * 2.0 - 1.0;
+        let since_half = (t + period / 2.0) % period;
+        let snare = if since_half < 0.08 {
+            white * (-since_half / 0.02).exp()
+        } else {
+            0.0
+        };
+        *y = (0.5 * kick + 0.6 * snare) as f32;
+    }
+    out
+}
+
+/// The beats after 4 s that the streaming tracker, made with `config`, finds in `audio`.
+fn tracked_beats(audio: &[f32], config: TrackerConfig) -> Vec<f64> {
+    let mut stream = StreamingExtractor::new(config);
+    let mut rows = Vec::new();
+    for chunk in audio.chunks(HOP) {
+        stream.push(chunk, &mut rows).expect("push");
+    }
+    stream.finish(&mut rows).expect("finish");
+    stream
+        .tracker()
+        .beats()
+        .iter()
+        .map(|b| b.time.0)
+        .filter(|&t| t >= 4.0)
+        .collect()
+}
+
+#[test]
+fn a_louder_off_beat_snare_does_not_pull_the_beat_off_the_kick() {
+    let (bpm, seconds) = (150.0, 30.0);
+    let audio = kick_and_off_beat_snare(bpm, seconds);
+    let period = 60.0 / bpm;
+    let kicks: Vec<f64> = (0..)
+        .map(|k| k as f64 * period)
+        .take_while(|&t| t < seconds)
+        .filter(|&t| t >= 4.0)
+        .collect();
+    let snares: Vec<f64> = kicks.iter().map(|t| t + period / 2.0).collect();
+    let beats = tracked_beats(&audio, TrackerConfig::default());
+    let (on_kick, on_snare) = (
+        f_measure(&kicks, &beats, 0.07),
+        f_measure(&snares, &beats, 0.07),
+    );
+    println!(
+        "kick {bpm} BPM, snare between: F = {on_kick:.3} on the kicks, {on_snare:.3} on the snares"
+    );
+    assert!(
+        on_kick >= 0.85,
+        "F on the kicks {on_kick:.3}, on the snares {on_snare:.3}"
+    );
+    // The full band alone (the kick/snare check switched off) locks to the snares: the
+    // pattern is one the check must resolve.
+    let mut full_only = TrackerConfig::default();
+    full_only.phase.kick_lead = f64::INFINITY;
+    let beats = tracked_beats(&audio, full_only);
+    let (on_kick, on_snare) = (
+        f_measure(&kicks, &beats, 0.07),
+        f_measure(&snares, &beats, 0.07),
+    );
+    println!("full band only: F = {on_kick:.3} on the kicks, {on_snare:.3} on the snares");
+    assert!(
+        on_snare > on_kick,
+        "full band only: kicks {on_kick:.3}, snares {on_snare:.3}"
+    );
+}

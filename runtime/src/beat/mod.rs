@@ -1,20 +1,23 @@
 //! Online, causal beat and tempo tracking for live mode, over the streaming onset envelope
-//! (30 frames a second, column 0 of the features).
+//! (30 frames a second, column 0 of the features) and two sub-band fluxes ([`bands`]).
 //!
 //! Design: [`tempo`] re-estimates the tempo every few frames from the autocorrelation of the
 //! last ~8.5 s of envelope (a four-harmonic comb, a log-normal prior around 120 BPM,
-//! stickiness to the current tempo); [`phase`] finds where in that period recent onsets
-//! line up and runs a phase-locked predictor that announces each beat as its frame
-//! arrives, never later and never using the future. Confidence is the tempo comb's
+//! stickiness to the current tempo, and an octave check on the kick band); [`phase`] finds
+//! where in that period recent onsets line up (the full band, then a kick/snare check
+//! between the beat and the half-beat) and runs a phase-locked predictor that announces
+//! each beat as its frame arrives, never later and never using the future. Confidence is the tempo comb's
 //! strength times the phase contrast times how stable the tempo has been.
 //! The offline DP tracker that EDGE's training features use is
 //! [`crate::features::beat_track`]; this one trades its hindsight for zero latency.
 
+pub mod bands;
 pub mod phase;
 pub mod tempo;
 pub mod units;
 
-pub use phase::{PhaseConfig, PhaseTracker};
+pub use bands::BandOnsets;
+pub use phase::{BandEnvelopes, PhaseConfig, PhaseTracker};
 pub use tempo::{TempoConfig, TempoEstimate, TempoEstimator};
 pub use units::{Bpm, Seconds};
 
@@ -73,8 +76,10 @@ pub struct Beat {
 #[derive(Debug, Clone)]
 pub struct BeatTracker {
     config: TrackerConfig,
-    history: VecDeque<f32>,
+    history: VecDeque<BandOnsets>,
     window: Vec<f32>,
+    window_low: Vec<f32>,
+    window_high: Vec<f32>,
     estimator: TempoEstimator,
     phase: PhaseTracker,
     tempo: Option<TempoEstimate>,
@@ -97,6 +102,8 @@ impl BeatTracker {
         Self {
             history: VecDeque::with_capacity(config.tempo.window_frames + 1),
             window: Vec::with_capacity(config.tempo.window_frames),
+            window_low: Vec::with_capacity(config.tempo.window_frames),
+            window_high: Vec::with_capacity(config.tempo.window_frames),
             estimator: TempoEstimator::new(config.tempo, config.frame_rate),
             phase: PhaseTracker::new(config.phase),
             tempo: None,
@@ -113,23 +120,38 @@ impl BeatTracker {
         Seconds(frame / self.config.frame_rate)
     }
 
-    /// Feeds the next frame's onset strength; returns the beat that falls in it, if any.
-    pub fn push(&mut self, onset: f32) -> Option<Beat> {
+    /// Copies the history into the three per-band windows (no allocation: each holds
+    /// `window_frames` from the start).
+    fn fill_windows(&mut self) {
+        self.window.clear();
+        self.window_low.clear();
+        self.window_high.clear();
+        for b in &self.history {
+            self.window.push(b.full);
+            self.window_low.push(b.low);
+            self.window_high.push(b.high);
+        }
+    }
+
+    /// Feeds the next frame's onset strengths; returns the beat that falls in it, if any.
+    pub fn push(&mut self, onset: BandOnsets) -> Option<Beat> {
         let now = self.frame;
         self.frame += 1;
-        if self.music_start.is_none() && onset > self.config.start_threshold {
+        if self.music_start.is_none() && onset.full > self.config.start_threshold {
             self.music_start = Some(now);
         }
-        self.history.push_back(onset);
-        if self.history.len() > self.config.tempo.window_frames {
+        if self.history.len() == self.config.tempo.window_frames {
             self.history.pop_front();
         }
+        self.history.push_back(onset);
         self.music_start?;
+        self.fill_windows();
         if now.is_multiple_of(self.config.tempo_every) {
-            self.window.clear();
-            self.window.extend(self.history.iter());
             let current = self.tempo.map(|t| t.period_frames);
-            if let Some(est) = self.estimator.estimate(&self.window, current) {
+            if let Some(est) = self
+                .estimator
+                .estimate(&self.window, &self.window_low, current)
+            {
                 self.tempo = Some(est);
                 self.recent_periods.push_back(est.period_frames);
                 if self.recent_periods.len() > 10 {
@@ -138,13 +160,13 @@ impl BeatTracker {
             }
         }
         let tempo = self.tempo?;
-        self.window.clear();
-        self.window.extend(self.history.iter());
         let lag = self.config.onset_lag_frames;
-        let frame = self
-            .phase
-            .update(&self.window, now, tempo.period_frames, lag)?
-            - lag;
+        let env = BandEnvelopes {
+            full: &self.window,
+            low: &self.window_low,
+            high: &self.window_high,
+        };
+        let frame = self.phase.update(env, now, tempo.period_frames, lag)? - lag;
         let beat = Beat {
             frame,
             time: self.seconds(frame),
@@ -234,7 +256,7 @@ mod tests {
         for bpm in [80.0, 120.0, 170.0] {
             let mut tr = BeatTracker::default();
             for v in click_track(bpm, 20.0, 10.0) {
-                tr.push(v);
+                tr.push(BandOnsets::uniform(v));
             }
             let tempo = tr.tempo().unwrap().0;
             assert!((tempo / bpm - 1.0).abs() < 0.02, "{bpm}: {tempo}");
@@ -256,11 +278,74 @@ mod tests {
         }
     }
 
+    /// Frames of a 112.5 BPM pattern (period 16 frames, beats from frame 10): each event's
+    /// strength in the kick band, the mid band (230-690 Hz, in the full band only) and the
+    /// high band, at the beat and at the half-beat, over a 0.1 floor.
+    fn pattern(beat: [f32; 3], half: [f32; 3]) -> Vec<BandOnsets> {
+        let (n_low, n_mid, n_high) = (9.0, 21.0, 98.0);
+        let frame = |[low, mid, high]: [f32; 3]| BandOnsets {
+            full: 0.1 + (low * n_low + mid * n_mid + high * n_high) / 128.0,
+            low: 0.1 + low,
+            high: 0.1 + high,
+        };
+        (0..900)
+            .map(|i| match (i as i64 - 10).rem_euclid(16) {
+                0 if i >= 10 => frame(beat),
+                8 => frame(half),
+                _ => frame([0.0; 3]),
+            })
+            .collect()
+    }
+
+    /// How many of the beats after frame 300 sit within a frame of a kick (frame 10 + 16k,
+    /// less the announced lag), of how many.
+    fn on_the_beat(frames: &[BandOnsets]) -> (usize, usize) {
+        let mut tr = BeatTracker::default();
+        for &f in frames {
+            tr.push(f);
+        }
+        let lag = TrackerConfig::default().onset_lag_frames;
+        let late: Vec<_> = tr.beats().iter().filter(|b| b.frame > 300.0).collect();
+        let on = late
+            .iter()
+            .filter(|b| {
+                let x = (b.frame + lag - 10.0) / 16.0;
+                (x - x.round()).abs() * 16.0 < 1.0
+            })
+            .count();
+        (on, late.len())
+    }
+
+    #[test]
+    fn a_louder_off_beat_hat_does_not_pull_the_beat_off_the_kick() {
+        // Kick on the beat, a hat (or thrash snare) on every half-beat: the full band's
+        // loudest pulse is the half-beat.
+        let frames = pattern([8.0, 0.0, 0.0], [0.0, 0.0, 3.0]);
+        let (on, n) = on_the_beat(&frames);
+        assert!(n >= 30 && on == n, "{on} of {n} beats on the kick");
+        // Without the band detail the same full band locks to the hat.
+        let flat: Vec<_> = frames.iter().map(|f| BandOnsets::uniform(f.full)).collect();
+        let (on, n) = on_the_beat(&flat);
+        assert!(
+            n >= 30 && on == 0,
+            "{on} of {n} beats on the kick with the full band only"
+        );
+    }
+
+    #[test]
+    fn a_syncopated_bass_under_even_hats_keeps_the_full_bands_beat() {
+        // Bossa-like: the bass on the half-beats, hats on every eighth a little louder on
+        // the beat, comping (mid band) on the beat.
+        let frames = pattern([0.0, 3.0, 1.2], [4.0, 0.0, 1.0]);
+        let (on, n) = on_the_beat(&frames);
+        assert!(n >= 30 && on == n, "{on} of {n} beats on the beat");
+    }
+
     #[test]
     fn silence_gives_no_beats() {
         let mut tr = BeatTracker::default();
         for _ in 0..600 {
-            assert!(tr.push(0.0).is_none());
+            assert!(tr.push(BandOnsets::ZERO).is_none());
         }
         assert!(tr.tempo().is_none() && tr.music_start().is_none());
     }

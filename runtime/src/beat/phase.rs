@@ -6,6 +6,21 @@
 //! time, nudged a fraction of the way toward the best phase when they agree (a first-order
 //! phase-locked loop, so one stray onset cannot jerk the beat), and jumps to it only after
 //! the best phase has disagreed for a while.
+//!
+//! The full band picks the best phase; a drum-pattern check then weighs it against the
+//! phase half a beat away, with the kick band (below ~230 Hz) and the snare/cymbal band
+//! (above ~690 Hz) scored the same way. Kicks mark beats in most popular styles (Goto
+//! 2001 matches bass-drum and snare-drum patterns for the same decision). The half-beat
+//! wins when
+//! - the kick clearly prefers it while the highs clearly prefer the full band's phase: a
+//!   snare on every off-beat between kicks on every beat (the thrash or skank beat), which
+//!   makes the full band's loudest pulse the off-beat; or
+//! - the kick and the highs both prefer it, outvoting the mid band that carried the full
+//!   band's choice.
+//!
+//! Where the highs lean only mildly toward the full band's phase (hats or a shaker on
+//! every eighth) and the kick band toward the half-beat (a syncopated bass, as in bossa
+//! nova), the full band keeps the decision.
 
 /// Phase-locking settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -18,6 +33,24 @@ pub struct PhaseConfig {
     pub gain: f64,
     /// Frames of persistent disagreement before the predictor jumps.
     pub jump_after: usize,
+    /// How much more (score ratio) the kick band must prefer the half-beat, while the
+    /// highs prefer the full band's phase, for the half-beat to win. 1.3: a clear lean,
+    /// above the 10-20% either way that bass lines and fills give over 8 beats.
+    pub kick_lead: f64,
+    /// How much more the highs must prefer the full band's phase for that: 1.4, a
+    /// snare-like accent rather than the even eighths of hats (which lean 1.0-1.35).
+    pub snare_lead: f64,
+}
+
+/// Onset envelopes over the same frames (oldest first), the last element at frame `now`.
+#[derive(Debug, Clone, Copy)]
+pub struct BandEnvelopes<'a> {
+    /// The full band.
+    pub full: &'a [f32],
+    /// The kick band.
+    pub low: &'a [f32],
+    /// The snare/cymbal band.
+    pub high: &'a [f32],
 }
 
 impl Default for PhaseConfig {
@@ -27,6 +60,8 @@ impl Default for PhaseConfig {
             decay: 0.8,
             gain: 0.1,
             jump_after: 60,
+            kick_lead: 1.3,
+            snare_lead: 1.4,
         }
     }
 }
@@ -83,22 +118,54 @@ impl PhaseTracker {
         self.contrast = 0.0;
     }
 
-    /// Updates with the envelope up to frame `now` (last element) and the period; returns
+    /// The decayed sum of `env` at the last [`PhaseConfig::beats_scored`] beats that phase
+    /// `phi` (frames before `now`) implies.
+    fn score(&self, env: &[f32], now: usize, phi: f64, period: f64) -> f64 {
+        let mut score = 0.0;
+        let mut w = 1.0;
+        for k in 0..self.config.beats_scored {
+            score += w * env_at(env, now, now as f64 - phi - k as f64 * period);
+            w *= self.config.decay;
+        }
+        score
+    }
+
+    /// The drum-pattern check of the module docs: whether the phase half a beat from the
+    /// full band's best, `phi`, is the beat instead.
+    fn half_beat_wins(&self, env: BandEnvelopes<'_>, now: usize, phi: f64, period: f64) -> bool {
+        let c = &self.config;
+        let alt = (phi + period / 2.0) % period;
+        let (kick_here, kick_alt) = (
+            self.score(env.low, now, phi, period),
+            self.score(env.low, now, alt, period),
+        );
+        let (high_here, high_alt) = (
+            self.score(env.high, now, phi, period),
+            self.score(env.high, now, alt, period),
+        );
+        let kick_moves = kick_alt > c.kick_lead * kick_here;
+        let snare_between = high_here > c.snare_lead * high_alt;
+        let both_move = kick_alt > kick_here && high_alt > high_here;
+        (kick_moves && snare_between) || both_move
+    }
+
+    /// Updates with the envelopes up to frame `now` (last element) and the period; returns
     /// the beat's envelope frame if a predicted beat falls within frame `now + lead`
     /// (announcing `lead` frames early makes up for the envelope's lag).
-    pub fn update(&mut self, env: &[f32], now: usize, period: f64, lead: f64) -> Option<f64> {
+    pub fn update(
+        &mut self,
+        env: BandEnvelopes<'_>,
+        now: usize,
+        period: f64,
+        lead: f64,
+    ) -> Option<f64> {
         let c = self.config;
         let steps = (period * 2.0).floor().max(1.0) as usize;
         let mut best = (f64::NEG_INFINITY, 0.0);
         let mut total = 0.0;
         for s in 0..steps {
             let phi = s as f64 * 0.5;
-            let mut score = 0.0;
-            let mut w = 1.0;
-            for k in 0..c.beats_scored {
-                score += w * env_at(env, now, now as f64 - phi - k as f64 * period);
-                w *= c.decay;
-            }
+            let score = self.score(env.full, now, phi, period);
             total += score;
             if score > best.0 {
                 best = (score, phi);
@@ -110,7 +177,12 @@ impl PhaseTracker {
         } else {
             0.0
         };
-        let candidate = now as f64 - best.1 + period;
+        let mut phi = best.1;
+        if self.half_beat_wins(env, now, phi, period) {
+            // The phase grid's step nearest the half-beat, as the full band's search uses.
+            phi = (((phi + period / 2.0) % period) * 2.0).round() % steps as f64 * 0.5;
+        }
+        let candidate = now as f64 - phi + period;
         let next = match self.next_beat {
             None => candidate,
             Some(next) => {

@@ -26,7 +26,7 @@ use super::{
     BEAT, CHROMA, FEATURE_DIM, FeatureError, FeatureRow, HOP, MFCC, N_MELS, N_MFCC, ONSET, PEAK,
     SAMPLE_RATE, cens, check_finite, mel, mfcc, onset, peaks,
 };
-use crate::beat::{Beat, BeatTracker, TrackerConfig};
+use crate::beat::{BandOnsets, Beat, BeatTracker, TrackerConfig};
 
 /// Live features, row by row.
 #[derive(Debug)]
@@ -119,7 +119,7 @@ impl StreamingExtractor {
         Ok(())
     }
 
-    /// The beat tracker fed by this stream's onset envelope.
+    /// The beat tracker fed by this stream's onset envelope and its kick and snare bands.
     pub fn tracker(&self) -> &BeatTracker {
         &self.tracker
     }
@@ -161,16 +161,22 @@ impl StreamingExtractor {
         let floor = self.peak_db - mel::TOP_DB;
         let log_mel = frame.map(|v| v.max(floor));
         // Both frames of the difference under the current floor, as offline has one floor.
-        self.env.push(match &self.prev_log_mel {
-            Some(prev) => onset::flux(&prev.map(|v| v.max(floor)), &log_mel),
-            None => 0.0,
-        });
+        let bands = match &self.prev_log_mel {
+            Some(prev) => BandOnsets::from_log_mel(&prev.map(|v| v.max(floor)), &log_mel),
+            None => BandOnsets::ZERO,
+        };
+        self.env.push(bands.full);
         self.prev_log_mel = Some(*frame);
         self.env_max = self.env_max.max(self.env[t + onset::DELAY_FRAMES - 1]);
         // The envelope runs `DELAY_FRAMES - 1` frames ahead of the log-mel: feed the
-        // tracker each value as soon as it exists.
+        // tracker each value as soon as it exists (the leading padding as zeros).
         while self.tracked < self.env.len() {
-            if let Some(Beat { frame, .. }) = self.tracker.push(self.env[self.tracked]) {
+            let onsets = if self.tracked + 1 == self.env.len() {
+                bands
+            } else {
+                BandOnsets::ZERO
+            };
+            if let Some(Beat { frame, .. }) = self.tracker.push(onsets) {
                 self.beat_frames.insert(frame.round().max(0.0) as usize);
             }
             self.tracked += 1;

@@ -20,7 +20,8 @@
 //!
 //! Where the highs lean only mildly toward the full band's phase (hats or a shaker on
 //! every eighth) and the kick band toward the half-beat (a syncopated bass, as in bossa
-//! nova), the full band keeps the decision.
+//! nova), the full band keeps the decision. A jump the check asks for waits twice as long
+//! as one the full band asks for, since it overrules the louder evidence.
 
 /// Phase-locking settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,6 +34,10 @@ pub struct PhaseConfig {
     pub gain: f64,
     /// Frames of persistent disagreement before the predictor jumps.
     pub jump_after: usize,
+    /// The same when the disagreement comes from the kick/snare check overriding the full
+    /// band: 120 (4 s, twice [`jump_after`](Self::jump_after)), so that a bar or two of
+    /// kicks off the beat (a fill, a syncopated break) cannot move a held lock.
+    pub band_jump_after: usize,
     /// How much more (score ratio) the kick band must prefer the half-beat, while the
     /// highs prefer the full band's phase, for the half-beat to win. 1.3: a clear lean,
     /// above the 10-20% either way that bass lines and fills give over 8 beats.
@@ -60,6 +65,7 @@ impl Default for PhaseConfig {
             decay: 0.8,
             gain: 0.1,
             jump_after: 60,
+            band_jump_after: 120,
             kick_lead: 1.3,
             snare_lead: 1.4,
         }
@@ -178,7 +184,8 @@ impl PhaseTracker {
             0.0
         };
         let mut phi = best.1;
-        if self.half_beat_wins(env, now, phi, period) {
+        let from_bands = self.half_beat_wins(env, now, phi, period);
+        if from_bands {
             // The phase grid's step nearest the half-beat, as the full band's search uses.
             phi = (((phi + period / 2.0) % period) * 2.0).round() % steps as f64 * 0.5;
         }
@@ -197,7 +204,12 @@ impl PhaseTracker {
                     next + c.gain * d
                 } else {
                     self.disagreeing += 1;
-                    if self.disagreeing > c.jump_after {
+                    let patience = if from_bands {
+                        c.band_jump_after
+                    } else {
+                        c.jump_after
+                    };
+                    if self.disagreeing > patience {
                         self.disagreeing = 0;
                         next + d
                     } else {

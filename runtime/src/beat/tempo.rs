@@ -12,7 +12,9 @@
 //! octave check looks at the kick/bass band instead: where its autocorrelation at half the
 //! chosen period is about as high as at one or two periods, the low instruments play an
 //! even pulse twice as fast, and that pulse is the beat (a kick on every beat; Goto 2001
-//! takes the bass drum as the beat's evidence too).
+//! takes the bass drum as the beat's evidence too). Its constants were checked by a sweep
+//! over tests/python/beat_eval.py's files (ratio 0.7-0.8, smoothing 0.01-0.05 alike);
+//! without the smoothing, single windows of the 72 BPM ballad double.
 
 use super::units::Bpm;
 

@@ -54,7 +54,14 @@ fn a_dance_is_scored_against_its_song() {
     let table = eval(&[d, "--music", w]);
     assert!(table.status.success(), "{}", stderr(&table));
     let text = String::from_utf8_lossy(&table.stdout);
-    for row in ["BAS", "chance", "PFC", "diversity", "plausibility"] {
+    for row in [
+        "BAS",
+        "chance",
+        "phase lock",
+        "PFC",
+        "diversity",
+        "plausibility",
+    ] {
         assert!(text.contains(row), "no {row} in\n{text}");
     }
     let j = json(&eval(&[d, "--music", w, "--json"]));
@@ -93,6 +100,14 @@ fn a_dance_is_scored_against_its_song() {
         "1e-6",
     ]));
     assert_eq!(strict["plausibility"]["past_threshold"], 150);
+    // The first 2 s only.
+    let short = json(&eval(&[d, "--music", w, "--json", "--length", "2"]));
+    assert_eq!(short["frames"], 60);
+    let lock = &j["phase_lock"]["kinematic"];
+    if !lock.is_null() {
+        let s = lock["strength"].as_f64().expect("strength");
+        assert!((0.0..=1.0).contains(&s), "{lock}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -220,6 +235,8 @@ fn bad_input_is_named() {
 
     let o = eval(&[d, "--music", w, "--plausibility-threshold=-1"]);
     assert!(!o.status.success() && stderr(&o).contains("plausibility-threshold"));
+    let o = eval(&[d, "--music", w, "--length", "0"]);
+    assert!(!o.status.success() && stderr(&o).contains("--length 0"));
 
     let other = dir.join("other.npz");
     write(&other, &[("x", Member::F32(&[2], &[1.0, 2.0]))]).expect("npz");

@@ -46,6 +46,9 @@ pub struct EvalArgs {
     /// Skip the pose prior.
     #[arg(long)]
     no_prior: bool,
+    /// Score only the first SECONDS of the dance (as `pamd generate --length` makes them).
+    #[arg(long, value_name = "SECONDS")]
+    length: Option<f64>,
 }
 
 /// Run `pamd eval`.
@@ -54,6 +57,11 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         && !(t.is_finite() && t > 0.0)
     {
         bail!("--plausibility-threshold {t}: expected a positive number of radians");
+    }
+    if let Some(l) = args.length
+        && !(l.is_finite() && l > 0.0)
+    {
+        bail!("--length {l}: expected a positive number of seconds");
     }
     let recording = args.dance.extension().is_some_and(|e| e == "npz")
         && args.dance.exists()
@@ -84,6 +92,9 @@ fn run_dance(args: &EvalArgs) -> anyhow::Result<()> {
     )?;
     let (beats, song_frames) =
         song_beats(song).with_context(|| format!("finding the beats of {}", song.display()))?;
+    let song_frames = args.length.map_or(song_frames, |l| {
+        song_frames.min((l * crate::features::FRAME_RATE).round() as usize)
+    });
     let mut prior = if args.no_prior {
         None
     } else {
@@ -147,6 +158,18 @@ fn print_dance(args: &EvalArgs, song: &Path, r: &DanceReport, trimmed: bool) {
         crate::eval::bas::CHANCE_DRAWS,
         r.beats.motion_beats.len()
     );
+    for (label, lock) in [
+        ("phase lock    kinematic beats", &r.kinematic_lock),
+        ("              pelvis lows    ", &r.pelvis_lock),
+    ] {
+        match lock {
+            Some(l) => println!(
+                "{label} {:.3}  chance {:.3} (Rayleigh p {:.2}) at {:+.0}° of the beat, {} events",
+                l.strength, l.chance, l.rayleigh_p, l.phase_deg, l.events
+            ),
+            None => println!("{label} - (under two events between beats)"),
+        }
+    }
     println!(
         "PFC           {}   (EDGE's physical foot contact, x 1e4; lower is better)",
         opt(r.pfc, 3, "- (under 3 frames)")
@@ -175,6 +198,10 @@ fn dance_json(args: &EvalArgs, song: &Path, r: &DanceReport) -> serde_json::Valu
         "bas_chance": r.beats.chance,
         "music_beats": r.beats.music_beats.len(),
         "kinematic_beats": r.beats.motion_beats.len(),
+        "phase_lock": {
+            "kinematic": r.kinematic_lock.map(lock_json),
+            "pelvis": r.pelvis_lock.map(lock_json),
+        },
         "pfc": r.pfc,
         "diversity_m": r.diversity,
         "plausibility": r.plausibility.map(|p| json!({
@@ -185,6 +212,16 @@ fn dance_json(args: &EvalArgs, song: &Path, r: &DanceReport) -> serde_json::Valu
             "threshold_rad": p.threshold.0,
             "past_threshold": p.past_threshold,
         })),
+    })
+}
+
+fn lock_json(l: crate::eval::phase_lock::PhaseLocking) -> serde_json::Value {
+    json!({
+        "strength": l.strength,
+        "chance": l.chance,
+        "rayleigh_p": l.rayleigh_p,
+        "phase_deg": l.phase_deg,
+        "events": l.events,
     })
 }
 

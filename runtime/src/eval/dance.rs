@@ -1,10 +1,11 @@
 //! Every metric of one dance against its song: beat alignment beside its chance level,
-//! PFC, diversity over its windows and, with a pose prior, plausibility.
+//! beat-phase locking, PFC, diversity over its windows and, with a pose prior, plausibility.
 
 use super::bas::{BeatAlignment, beat_alignment};
 use super::diversity::window_diversity;
 use super::error::EvalError;
 use super::pfc::pfc;
+use super::phase_lock::{PhaseLocking, pelvis_bottoms, phase_locking};
 use super::plausibility::{Plausibility, PoseScorer, summarise};
 use crate::features::{BEAT, Extractor, SAMPLE_RATE};
 use crate::motion::skeleton::JOINTS;
@@ -29,6 +30,10 @@ pub struct DanceReport {
     pub diversity: Option<f64>,
     /// The pose prior's verdict, where one was given.
     pub plausibility: Option<Plausibility>,
+    /// Beat-phase locking of the kinematic beats; `None` with under two between beats.
+    pub kinematic_lock: Option<PhaseLocking>,
+    /// Beat-phase locking of the pelvis's lowest points (its rise and fall).
+    pub pelvis_lock: Option<PhaseLocking>,
 }
 
 /// The beat frames (30 fps) of a song: the feature extractor's beat one-hot.
@@ -78,9 +83,12 @@ pub fn evaluate(
         }
         None => None,
     };
+    let alignment = beat_alignment(&pos, &beats, CHANCE_SEED);
     Ok(DanceReport {
         frames,
-        beats: beat_alignment(&pos, &beats, CHANCE_SEED),
+        kinematic_lock: phase_locking(&alignment.motion_beats, &beats),
+        pelvis_lock: phase_locking(&pelvis_bottoms(&pos), &beats),
+        beats: alignment,
         pfc: pfc(&pos),
         diversity: window_diversity(&pos),
         plausibility,

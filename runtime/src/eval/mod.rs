@@ -2,7 +2,9 @@
 //!
 //! One file a metric: [`bas`] (beat alignment and its chance level), [`pfc`] (EDGE's foot
 //! contact), [`diversity`], [`plausibility`] (the pose prior's distances), [`tracking`] (a
-//! robot recording against its limits and goals), [`robot_beats`] (BAS of what the robot did); [`dance`] runs them all on one dance.
+//! robot recording against its limits and goals), [`robot_beats`] (BAS of what the robot
+//! did), [`phase_lock`] (where in the beat the dance's events fall); [`dance`] runs them all
+//! on one dance.
 //! The numbers match `models/pamd/evaluate.py` (runtime/tests/eval_parity.rs checks them on
 //! fixtures it wrote).
 
@@ -11,6 +13,7 @@ pub mod dance;
 pub mod diversity;
 pub mod error;
 pub mod pfc;
+pub mod phase_lock;
 pub mod plausibility;
 pub mod robot_beats;
 pub mod tracking;

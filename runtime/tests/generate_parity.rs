@@ -106,9 +106,11 @@ fn each_graph_matches_pytorch() {
         denoiser
             .predict(&noise, Timestep(t[0] as u32), &memory_ref, 1.0, &mut alone)
             .unwrap();
+        denoiser.use_conditioned_step(false);
         denoiser
-            .predict_guided(&noise, Timestep(t[0] as u32), &memory_ref, 1.0, &mut x0)
+            .predict(&noise, Timestep(t[0] as u32), &memory_ref, 1.0, &mut x0)
             .unwrap();
+        denoiser.use_conditioned_step(true);
         let d = max_diff(x0.as_slice(), alone.as_slice());
         eprintln!("conditioned pass against the guided graph at weight 1: max abs diff {d:.2e}");
         assert!(

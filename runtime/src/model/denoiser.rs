@@ -19,6 +19,7 @@ use crate::sampler::schedule::Timestep;
 pub struct Denoiser {
     plan: OnnxPlan,
     conditioned: Option<OnnxPlan>,
+    use_conditioned: bool,
     chunks: Chunks,
     frames: usize,
     width: usize,
@@ -92,6 +93,7 @@ impl Denoiser {
         Ok(Self {
             plan: guided,
             conditioned,
+            use_conditioned: true,
             chunks: Chunks::new(b, windows),
             frames: f,
             width,
@@ -108,7 +110,14 @@ impl Denoiser {
 
     /// Whether guidance 1 runs the conditioned pass alone (the model has that graph).
     pub fn has_conditioned_step(&self) -> bool {
-        self.conditioned.is_some()
+        self.conditioned.is_some() && self.use_conditioned
+    }
+
+    /// Run guidance 1 through the conditioned-only graph (`true`, the default, where the
+    /// model has it) or through the guided graph like any other weight (to check one graph
+    /// against the other).
+    pub fn use_conditioned_step(&mut self, on: bool) {
+        self.use_conditioned = on;
     }
 
     /// The guided x0 of every window of `x_t` at time `t`, into `x0` (unclamped): at
@@ -121,32 +130,7 @@ impl Denoiser {
         guidance: f32,
         x0: &mut WindowBatch,
     ) -> Result<(), ModelError> {
-        let alone = guidance == 1.0 && self.conditioned.is_some();
-        self.run(x_t, t, music, guidance, alone, x0)
-    }
-
-    /// [`Self::predict`] through the guided graph whatever the weight (to check one graph
-    /// against the other).
-    pub fn predict_guided(
-        &mut self,
-        x_t: &WindowBatch,
-        t: Timestep,
-        music: &MusicTokens,
-        guidance: f32,
-        x0: &mut WindowBatch,
-    ) -> Result<(), ModelError> {
-        self.run(x_t, t, music, guidance, false, x0)
-    }
-
-    fn run(
-        &mut self,
-        x_t: &WindowBatch,
-        t: Timestep,
-        music: &MusicTokens,
-        guidance: f32,
-        conditioned_only: bool,
-        x0: &mut WindowBatch,
-    ) -> Result<(), ModelError> {
+        let conditioned_only = guidance == 1.0 && self.has_conditioned_step();
         let w = self.chunks.windows();
         for (input, batch, want) in [
             ("x_t", x_t, [w, self.frames, FRAME_LEN]),

@@ -51,6 +51,7 @@ use pamd::live::hops::HopBuffer;
 use pamd::live::{GenerateError, LiveConfig, LiveMode, PlausibilityMonitor, WindowGenerator};
 use pamd::model::{Generation, Manifest, Threads};
 use pamd::motion::{Fps, Metadata, Motion, Pose};
+use pamd::playback::realtime::{LOOP_PRIORITY, RealTime};
 use pamd::playback::{Hooks, PlayConfig, PlayReport, Player, SimWallClock, Target, Targets};
 use pamd::retarget::{Options, Retargeter};
 use pamd::sampler::live::ModelWindows;
@@ -243,6 +244,8 @@ fn live_run(
         ((song.seconds() + 15.0) * RATE_HZ) as usize,
     );
     let player = Player::new(&robot, ((song.seconds() + 15.0) * RATE_HZ) as usize);
+    // As `pamd live` runs it: under SCHED_FIFO where allowed (said in the table's heading).
+    let rt = RealTime::promote(LOOP_PRIORITY).ok();
     let report = player
         .run(
             &mut bus,
@@ -256,6 +259,7 @@ fn live_run(
             },
         )
         .map_err(|e| e.to_string())?;
+    drop(rt);
     let played = std::mem::take(&mut watched.played);
     let held_after_first = pipeline.targets.held_after_first();
     let start_gap_s = pipeline.targets.music_at_dance_start_s().unwrap_or(0.0);
@@ -380,7 +384,8 @@ fn offline(dir: &Path, song: &Song) -> Result<Offline, String> {
     let features = Extractor::new()
         .offline(&music.samples)
         .map_err(|e| e.to_string())?;
-    let models = Generation::from_manifest(manifest, music.plan.count, Threads(1)).expect("models");
+    let models = Generation::from_manifest(manifest, music.plan.count, Threads(1))
+        .map_err(|e| e.to_string())?;
     let mut generator = Generator::new(models, music.plan).map_err(|e| e.to_string())?;
     let options = generator.default_options();
     let dance = generator
@@ -519,8 +524,14 @@ fn main() {
         }
     }
 
+    let scheduling = std::thread::spawn(|| match RealTime::promote(LOOP_PRIORITY) {
+        Ok(_) => format!("SCHED_FIFO {LOOP_PRIORITY}"),
+        Err(e) => format!("normal priority ({e})"),
+    })
+    .join()
+    .unwrap_or_default();
     println!(
-        "## Live mode, model {} (one generation thread)",
+        "## Live mode, model {} (one generation thread; output loop at {scheduling})",
         dir.display()
     );
     println!();
@@ -623,7 +634,12 @@ fn main() {
             {
                 Ok(r) => r,
                 Err(e) => {
-                    println!("| {label} | tract could not run it: {e} | | |");
+                    // The cause without tract's backtrace.
+                    let e = e.split("\n\nStack backtrace").next().unwrap_or(&e);
+                    println!(
+                        "| {label} | tract could not run it: {} | | |",
+                        e.replace('\n', " ")
+                    );
                     continue;
                 }
             };

@@ -103,6 +103,21 @@ fn a_dance_is_scored_against_its_song() {
     // The first 2 s only.
     let short = json(&eval(&[d, "--music", w, "--json", "--length", "2"]));
     assert_eq!(short["frames"], 60);
+    // Beats given exactly: every half second of the 5 s dance.
+    let beats = dir.join("beats.txt");
+    let lines: String = (1..10)
+        .map(|k| format!("{}\n", 0.5 * f64::from(k)))
+        .collect();
+    std::fs::write(&beats, lines).expect("beats");
+    let given = json(&eval(&[
+        d,
+        "--music",
+        w,
+        "--json",
+        "--beats",
+        beats.to_str().expect("path"),
+    ]));
+    assert_eq!(given["music_beats"], 9, "{given}");
     let lock = &j["phase_lock"]["kinematic"];
     if !lock.is_null() {
         let s = lock["strength"].as_f64().expect("strength");
@@ -237,6 +252,16 @@ fn bad_input_is_named() {
     assert!(!o.status.success() && stderr(&o).contains("plausibility-threshold"));
     let o = eval(&[d, "--music", w, "--length", "0"]);
     assert!(!o.status.success() && stderr(&o).contains("--length 0"));
+    let beats = dir.join("beats.txt");
+    std::fs::write(&beats, "# seconds\n0.5\n1.0\nsoon\n").expect("beats");
+    let o = eval(&[d, "--music", w, "--beats", beats.to_str().expect("path")]);
+    assert!(
+        !o.status.success()
+            && stderr(&o).contains("beats.txt line 4")
+            && stderr(&o).contains("'soon'"),
+        "{}",
+        stderr(&o)
+    );
 
     let other = dir.join("other.npz");
     write(&other, &[("x", Member::F32(&[2], &[1.0, 2.0]))]).expect("npz");

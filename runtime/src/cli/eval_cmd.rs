@@ -49,6 +49,10 @@ pub struct EvalArgs {
     /// Score only the first SECONDS of the dance (as `pamd generate --length` makes them).
     #[arg(long, value_name = "SECONDS")]
     length: Option<f64>,
+    /// The song's true beats, seconds, one a line (`#` comments), instead of the feature
+    /// extractor's beat track: for music whose beats are known exactly (a MIDI groove).
+    #[arg(long, value_name = "FILE")]
+    beats: Option<PathBuf>,
 }
 
 /// Run `pamd eval`.
@@ -90,8 +94,11 @@ fn run_dance(args: &EvalArgs) -> anyhow::Result<()> {
             trim_non_finite: true,
         },
     )?;
-    let (beats, song_frames) =
+    let (mut beats, song_frames) =
         song_beats(song).with_context(|| format!("finding the beats of {}", song.display()))?;
+    if let Some(path) = &args.beats {
+        beats = read_beats(path)?;
+    }
     let song_frames = args.length.map_or(song_frames, |l| {
         song_frames.min((l * crate::features::FRAME_RATE).round() as usize)
     });
@@ -130,6 +137,36 @@ fn run_dance(args: &EvalArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Beat times from a text file, seconds, as frame indices at 30 fps.
+fn read_beats(path: &Path) -> anyhow::Result<Vec<usize>> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading the beats in {}", path.display()))?;
+    let mut seconds = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let line = line.split('#').next().unwrap_or("").trim();
+        if line.is_empty() {
+            continue;
+        }
+        match line.parse::<f64>() {
+            Ok(s) if s.is_finite() && s >= 0.0 && seconds.last().is_none_or(|&p| s > p) => {
+                seconds.push(s)
+            }
+            _ => bail!(
+                "{} line {}: expected a beat time in seconds, after the one before, got '{line}'",
+                path.display(),
+                n + 1
+            ),
+        }
+    }
+    if seconds.is_empty() {
+        bail!("{}: no beat times", path.display());
+    }
+    Ok(crate::eval::bas::seconds_to_frames(
+        &seconds,
+        crate::features::FRAME_RATE,
+    ))
+}
+
 fn opt(v: Option<f64>, digits: usize, none: &str) -> String {
     v.map_or_else(|| none.to_string(), |x| format!("{x:.digits$}"))
 }
@@ -147,9 +184,13 @@ fn print_dance(args: &EvalArgs, song: &Path, r: &DanceReport, trimmed: bool) {
         }
     );
     println!(
-        "song          {} ({} beats, the feature extractor's beat track)",
+        "song          {} ({} beats, {})",
         song.display(),
-        r.beats.music_beats.len()
+        r.beats.music_beats.len(),
+        args.beats.as_ref().map_or_else(
+            || "the feature extractor's beat track".to_string(),
+            |b| format!("from {}", b.display())
+        )
     );
     println!(
         "BAS           {:.3}   chance {:.3} (the same beats at {} random offsets of 1 s or more); {} kinematic beats",

@@ -5,6 +5,7 @@ use crate::bus::link::{LinkBus, LinkOptions, SerialLink, link_device};
 use crate::bus::serial::SerialTransport;
 use crate::bus::sim::SimTransport;
 use crate::bus::{BusConfig, ProtocolBus};
+use crate::playback::realtime::{LOOP_PRIORITY, RealTime};
 use crate::playback::{
     Hooks, PlayConfig, PlayReport, Player, SimWallClock, Targets, VirtualClock, WallClock,
 };
@@ -39,7 +40,21 @@ impl Output {
     }
 }
 
-/// Open `output` for `robot` and run `player` on it until the dance ends.
+/// Real-time scheduling for the loop on the wall clock, or a note saying why it runs without.
+fn realtime() -> Option<RealTime> {
+    match RealTime::promote(LOOP_PRIORITY) {
+        Ok(rt) => Some(rt),
+        Err(e) => {
+            eprintln!(
+                "note: the output loop runs at normal priority ({e}); allow real-time scheduling (root, CAP_SYS_NICE or an rtprio limit) for steadier timing"
+            );
+            None
+        }
+    }
+}
+
+/// Open `output` for `robot` and run `player` on it until the dance ends (on the wall
+/// clock under real-time scheduling where the system allows it).
 pub fn run_player(
     robot: &Robot,
     output: &Output,
@@ -59,6 +74,7 @@ pub fn run_player(
             if *fast {
                 player.run(&mut bus, &mut VirtualClock, targets, config, hooks)?
             } else {
+                let _rt = realtime();
                 player.run(&mut bus, &mut SimWallClock::start(), targets, config, hooks)?
             }
         }
@@ -67,6 +83,7 @@ pub fn run_player(
                 .with_context(|| format!("opening the firmware link on {device}"))?;
             let mut bus = LinkBus::connect(link, robot, LinkOptions::default())
                 .with_context(|| format!("configuring the firmware on {device}"))?;
+            let _rt = realtime();
             player.run(&mut bus, &mut WallClock::start(), targets, config, hooks)?
         }
         Output::Serial(port) => {
@@ -76,6 +93,7 @@ pub fn run_player(
             robot
                 .apply_goal_limits(&mut bus)
                 .with_context(|| format!("setting goal limits on {port}"))?;
+            let _rt = realtime();
             player.run(&mut bus, &mut WallClock::start(), targets, config, hooks)?
         }
     })

@@ -4,6 +4,7 @@
 pub mod clock;
 pub mod music;
 pub mod player;
+pub mod realtime;
 pub mod record;
 pub mod stats;
 pub mod targets;

@@ -6,6 +6,7 @@ pub mod music;
 pub mod player;
 pub mod realtime;
 pub mod record;
+pub mod resident;
 pub mod stats;
 pub mod targets;
 

@@ -28,15 +28,16 @@ pub struct Recording {
 }
 
 impl Recording {
-    /// Room for `ticks` rows of `joints` servos.
+    /// Room for `ticks` rows of `joints` servos, resident before the loop writes them.
     pub fn with_capacity(joints: usize, ticks: usize) -> Self {
+        use super::resident::resident_vec;
         Recording {
             joints,
             capacity: ticks,
-            t: Vec::with_capacity(ticks),
-            phase: Vec::with_capacity(ticks),
-            goal: Vec::with_capacity(ticks * joints),
-            present: Vec::with_capacity(ticks * joints),
+            t: resident_vec(ticks),
+            phase: resident_vec(ticks),
+            goal: resident_vec(ticks * joints),
+            present: resident_vec(ticks * joints),
             dropped: 0,
             music_at_dance_start_s: 0.0,
         }

@@ -12,10 +12,10 @@ pub struct Samples {
 }
 
 impl Samples {
-    /// Reserve room for `capacity` samples.
+    /// Reserve room for `capacity` samples, resident before the loop writes them.
     pub fn with_capacity(capacity: usize) -> Self {
         Samples {
-            values: Vec::with_capacity(capacity),
+            values: super::resident::resident_vec(capacity),
             max: 0.0,
             count: 0,
         }

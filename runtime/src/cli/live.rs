@@ -63,6 +63,11 @@ pub struct LiveArgs {
     /// Seed of the sampler's noise.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Classifier-free guidance weight (default: the model's). Weight 1 runs one pass a
+    /// step; 2 costs twice that but left fewer implausible frames in live mode's inpainted
+    /// windows (models/MODEL_CARD.md).
+    #[arg(long)]
+    guidance: Option<f32>,
     /// Score generated frames with the pose prior: count those past the threshold, or also
     /// pull them toward the last plausible pose before they reach the robot.
     #[arg(long, value_enum, default_value_t = PlausibilityMode::Count)]
@@ -123,7 +128,7 @@ fn source(args: &LiveArgs) -> anyhow::Result<Box<dyn AudioSource>> {
 /// Run `pamd live` with the model (`--model`, or the shipped one) making the dance.
 pub fn run(args: LiveArgs) -> anyhow::Result<()> {
     let dir = args.model.clone().unwrap_or_else(crate::model::default_dir);
-    let windows =
+    let mut windows =
         crate::sampler::live::ModelWindows::load(&dir, crate::model::Threads(1), args.seed)
             .with_context(|| {
                 format!(
@@ -131,6 +136,12 @@ pub fn run(args: LiveArgs) -> anyhow::Result<()> {
                     dir.display()
                 )
             })?;
+    if let Some(w) = args.guidance {
+        if !(w.is_finite() && w >= 0.0) {
+            bail!("--guidance {w}: expected a finite weight of 0 or more");
+        }
+        windows.options_mut().guidance = w;
+    }
     let monitor = monitor(&dir, args.plausibility, args.plausibility_threshold)?;
     run_with(args, Box::new(windows), monitor)
 }

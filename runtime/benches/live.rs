@@ -2,7 +2,7 @@
 //! output-loop jitter and held ticks, peak RSS, beat alignment of the live dance against the
 //! real music beside the offline dance, and int8 against f32.
 //!
-//!     cargo bench -p pamd --bench live [-- SECONDS]
+//!     cargo bench -p pamd --bench live [-- SECONDS] [latency]   (latency: that section only)
 //!
 //! Everything runs in this process on one generation thread (`Threads(1)`), live mode on the
 //! simulated OP3 at 100 Hz in real time, the song streamed by `FileSource` as `pamd live
@@ -46,7 +46,7 @@ use pamd::eval::dance::evaluate;
 use pamd::eval::plausibility::{PoseScorer, threshold_of};
 use pamd::eval::robot_beats::robot_alignment;
 use pamd::eval::tracking::read_recording;
-use pamd::features::{BEAT, CHROMA, Extractor, FRAME_RATE, FeatureRow, ONSET, SAMPLE_RATE};
+use pamd::features::{BEAT, Extractor, FRAME_RATE, FeatureRow, ONSET, SAMPLE_RATE};
 use pamd::live::hops::HopBuffer;
 use pamd::live::{GenerateError, LiveConfig, LiveMode, PlausibilityMonitor, WindowGenerator};
 use pamd::model::{Generation, Manifest, Threads};
@@ -61,6 +61,8 @@ const SOUNDFONT: &str = "/usr/share/sounds/sf2/TimGM6mb.sf2";
 const GROOVES: [(&str, u32); 3] = [("SoftRock", 84), ("Twist", 126), ("Trance", 138)];
 const HELD_OUT: [&str; 2] = ["DANCE_C_8", "DANCE_W_17"];
 const RATE_HZ: f64 = 100.0;
+/// Onset strength above which a feature row has heard the groove (silence gives 0).
+const ONSET_HEARD: f32 = 0.05;
 /// Where the latency song's music starts, seconds (not on a hop boundary).
 const EVENT_S: f64 = 6.1;
 
@@ -90,18 +92,9 @@ impl WindowGenerator for Timed {
         let began = Instant::now();
         let out = self.inner.generate(features, keep);
         let spent = began.elapsed();
-        // The audio's own features (onset, MFCC, chroma), not the beat tracker's peak and
-        // beat columns, which it fills in through silence too.
-        let audio = ONSET.start..CHROMA.end;
-        let first = features.first();
-        let heard_music = features.iter().any(|r| {
-            first.is_some_and(|f| {
-                r[audio.clone()]
-                    .iter()
-                    .zip(&f[audio.clone()])
-                    .any(|(a, b)| (a - b).abs() > 1e-3)
-            })
-        });
+        // The onset envelope: zero through digital silence, where MFCC and chroma still move
+        // while the streaming extractor warms up (which had flagged the first window).
+        let heard_music = features.iter().any(|r| r[ONSET.start] > ONSET_HEARD);
         if let Ok(mut c) = self.calls.lock() {
             c.push(Call { spent, heard_music });
         }
@@ -140,6 +133,11 @@ impl Targets for Watched<'_> {
         }
         r
     }
+}
+
+/// Whether the output loop is to run under SCHED_FIFO (`PAMD_LIVE_REALTIME=1`).
+fn realtime_asked() -> bool {
+    std::env::var_os("PAMD_LIVE_REALTIME").is_some_and(|v| v == "1")
 }
 
 /// What one live run measured.
@@ -244,8 +242,10 @@ fn live_run(
         ((song.seconds() + 15.0) * RATE_HZ) as usize,
     );
     let player = Player::new(&robot, ((song.seconds() + 15.0) * RATE_HZ) as usize);
-    // As `pamd live` runs it: under SCHED_FIFO where allowed (said in the table's heading).
-    let rt = RealTime::promote(LOOP_PRIORITY).ok();
+    // As `pamd live --realtime` runs it, with PAMD_LIVE_REALTIME set (the heading says).
+    let rt = realtime_asked()
+        .then(|| RealTime::promote(LOOP_PRIORITY).ok())
+        .flatten();
     let report = player
         .run(
             &mut bus,
@@ -525,7 +525,8 @@ fn main() {
     }
 
     let scheduling = std::thread::spawn(|| match RealTime::promote(LOOP_PRIORITY) {
-        Ok(_) => format!("SCHED_FIFO {LOOP_PRIORITY}"),
+        Ok(_) if realtime_asked() => format!("SCHED_FIFO {LOOP_PRIORITY}"),
+        Ok(_) => "normal priority (PAMD_LIVE_REALTIME=1 for SCHED_FIFO)".to_string(),
         Err(e) => format!("normal priority ({e})"),
     })
     .join()
@@ -539,7 +540,8 @@ fn main() {
         "| song | mode | hops | headroom model mean/min | headroom stage mean/min | jitter p50/p99/max µs | held (after first frame) | start gap s | BAS robot (chance) | BAS gen (chance) | offline BAS gen (chance) | offline BAS robot (chance) | robot ratio | gen ratio |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for song in &songs {
+    let latency_only = std::env::args().any(|a| a == "latency");
+    for song in songs.iter().filter(|_| !latency_only) {
         let off = match offline(&dir, song) {
             Ok(o) => o,
             Err(e) => {
@@ -606,6 +608,9 @@ fn main() {
         }
     }
 
+    if latency_only {
+        return;
+    }
     println!();
     let int8 = std::env::var_os("PAMD_INT8_MODEL")
         .map(PathBuf::from)

@@ -60,6 +60,11 @@ pub struct LiveArgs {
     /// Output loop rate, Hz.
     #[arg(long, default_value_t = 100.0)]
     rate: f64,
+    /// Run the output loop under real-time scheduling (SCHED_FIFO; needs root,
+    /// CAP_SYS_NICE or an rtprio limit). On a shared VM it did not lower jitter: the host's
+    /// CPU throttling dominates there.
+    #[arg(long)]
+    realtime: bool,
     /// Seed of the sampler's noise.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -176,6 +181,7 @@ pub fn run_with(
     }
     let play = PlayConfig {
         rate_hz: args.rate,
+        realtime: args.realtime,
         ..PlayConfig::default()
     };
     let mut recording = args

@@ -40,8 +40,12 @@ impl Output {
     }
 }
 
-/// Real-time scheduling for the loop on the wall clock, or a note saying why it runs without.
-fn realtime() -> Option<RealTime> {
+/// Real-time scheduling for the loop on the wall clock where asked for, or a note saying
+/// why it runs without.
+fn realtime(config: &PlayConfig) -> Option<RealTime> {
+    if !config.realtime {
+        return None;
+    }
     match RealTime::promote(LOOP_PRIORITY) {
         Ok(rt) => Some(rt),
         Err(e) => {
@@ -54,7 +58,7 @@ fn realtime() -> Option<RealTime> {
 }
 
 /// Open `output` for `robot` and run `player` on it until the dance ends (on the wall
-/// clock under real-time scheduling where the system allows it).
+/// clock under real-time scheduling if `config.realtime` and the system allows it).
 pub fn run_player(
     robot: &Robot,
     output: &Output,
@@ -74,7 +78,7 @@ pub fn run_player(
             if *fast {
                 player.run(&mut bus, &mut VirtualClock, targets, config, hooks)?
             } else {
-                let _rt = realtime();
+                let _rt = realtime(config);
                 player.run(&mut bus, &mut SimWallClock::start(), targets, config, hooks)?
             }
         }
@@ -83,7 +87,7 @@ pub fn run_player(
                 .with_context(|| format!("opening the firmware link on {device}"))?;
             let mut bus = LinkBus::connect(link, robot, LinkOptions::default())
                 .with_context(|| format!("configuring the firmware on {device}"))?;
-            let _rt = realtime();
+            let _rt = realtime(config);
             player.run(&mut bus, &mut WallClock::start(), targets, config, hooks)?
         }
         Output::Serial(port) => {
@@ -93,7 +97,7 @@ pub fn run_player(
             robot
                 .apply_goal_limits(&mut bus)
                 .with_context(|| format!("setting goal limits on {port}"))?;
-            let _rt = realtime();
+            let _rt = realtime(config);
             player.run(&mut bus, &mut WallClock::start(), targets, config, hooks)?
         }
     })

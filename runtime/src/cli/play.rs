@@ -43,6 +43,11 @@ pub struct PlayArgs {
     /// Output loop rate, Hz.
     #[arg(long, default_value_t = 100.0)]
     rate: f64,
+    /// Run the output loop under real-time scheduling (SCHED_FIFO; needs root,
+    /// CAP_SYS_NICE or an rtprio limit). On a shared VM it did not lower jitter: the host's
+    /// CPU throttling dominates there.
+    #[arg(long)]
+    realtime: bool,
     /// Leg mode: stance keeps the feet planted; full follows the dancer's legs.
     #[arg(long, value_enum, default_value_t = LegMode::Stance)]
     legs: LegMode,
@@ -78,6 +83,7 @@ pub fn run(args: PlayArgs) -> anyhow::Result<()> {
     let config = PlayConfig {
         rate_hz: args.rate,
         torque_off_at_end: !args.hold,
+        realtime: args.realtime,
         ..PlayConfig::default()
     };
     let stop = Arc::new(AtomicBool::new(false));

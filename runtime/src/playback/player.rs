@@ -27,6 +27,9 @@ pub struct PlayConfig {
     pub max_write_failures: u32,
     /// Turn torque off after easing to rest at the end (always done after a stop or fault).
     pub torque_off_at_end: bool,
+    /// Run the loop's thread under `SCHED_FIFO` on the wall clock
+    /// ([`super::realtime::RealTime`]); off by default, as it needs privileges.
+    pub realtime: bool,
 }
 
 impl Default for PlayConfig {
@@ -36,6 +39,7 @@ impl Default for PlayConfig {
             read_back: true,
             max_write_failures: 10,
             torque_off_at_end: true,
+            realtime: false,
         }
     }
 }

@@ -131,6 +131,30 @@ fn onnxruntime_step_ms(dir: &Path, threads: usize, guidance: f32) -> Option<f64>
     })
 }
 
+/// tract's denoising step per window when `batch` windows go in one call, ms (one thread,
+/// at `guidance`): whether batching the song's windows pays.
+fn step_ms_at_batch(dir: &Path, batch: usize, guidance: f32) -> f64 {
+    let manifest = Manifest::load(dir).expect("manifest");
+    let width = pamd::model::MusicEncoder::load(&manifest, 1, Threads(1))
+        .expect("encoder")
+        .width();
+    let standing = [0.0f32; pamd::motion::frame::FRAME_LEN];
+    let mut denoiser =
+        pamd::model::Denoiser::load(&manifest, batch, &standing, width, Threads(1)).expect("step");
+    let frames = manifest.window;
+    let x = pamd::model::WindowBatch::zeros(batch, frames, pamd::motion::frame::FRAME_LEN);
+    let music = pamd::model::WindowBatch::zeros(batch, frames, width);
+    let mut x0 = x.clone();
+    let t = pamd::sampler::Timestep(500);
+    denoiser.predict(&x, t, &music, guidance, &mut x0).expect("step");
+    let reps = (96 / batch).max(3);
+    let start = Instant::now();
+    for _ in 0..reps {
+        denoiser.predict(&x, t, &music, guidance, &mut x0).expect("step");
+    }
+    ms(start.elapsed()) / (reps * batch) as f64
+}
+
 fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1000.0
 }
@@ -176,6 +200,18 @@ fn main() {
             r.refiner.as_secs_f64(),
             r.retarget.as_secs_f64(),
             r.dance_s / compute.as_secs_f64()
+        );
+    }
+    println!();
+    println!("tract ms per window-step by windows per call (one thread):");
+    println!();
+    println!("| windows per call | guidance 1 | guidance 2 |");
+    println!("|---|---|---|");
+    for batch in [1, 4, 12, 24] {
+        println!(
+            "| {batch} | {:.2} | {:.2} |",
+            step_ms_at_batch(&dir, batch, 1.0),
+            step_ms_at_batch(&dir, batch, 2.0)
         );
     }
 }

@@ -146,11 +146,15 @@ fn step_ms_at_batch(dir: &Path, batch: usize, guidance: f32) -> f64 {
     let music = pamd::model::WindowBatch::zeros(batch, frames, width);
     let mut x0 = x.clone();
     let t = pamd::sampler::Timestep(500);
-    denoiser.predict(&x, t, &music, guidance, &mut x0).expect("step");
+    denoiser
+        .predict(&x, t, &music, guidance, &mut x0)
+        .expect("step");
     let reps = (96 / batch).max(3);
     let start = Instant::now();
     for _ in 0..reps {
-        denoiser.predict(&x, t, &music, guidance, &mut x0).expect("step");
+        denoiser
+            .predict(&x, t, &music, guidance, &mut x0)
+            .expect("step");
     }
     ms(start.elapsed()) / (reps * batch) as f64
 }

@@ -105,7 +105,6 @@ impl WindowGenerator for Timed {
 /// The pipeline's targets, noting when each frame was first played.
 struct Watched<'a> {
     inner: &'a mut HopBuffer,
-    delay_frames: f64,
     /// Wall time each frame was first played.
     played: Vec<Option<Instant>>,
 }
@@ -123,8 +122,8 @@ impl Targets for Watched<'_> {
         let now = Instant::now();
         let r = self.inner.at(t, out);
         if r == Target::Ready {
-            let music_s = t + self.inner.music_at_dance_start_s().unwrap_or(0.0);
-            let x = music_s * FRAME_RATE - self.delay_frames;
+            let song_s = t + self.inner.frame_time_at_dance_start_s().unwrap_or(0.0);
+            let x = song_s * FRAME_RATE;
             if x >= 0.0
                 && let Some(slot) = self.played.get_mut(x.floor() as usize)
             {
@@ -179,11 +178,6 @@ fn live_run(
         mode,
         ..LiveConfig::default()
     };
-    let delay_s = if mode == LiveMode::Delay {
-        config.delay_s
-    } else {
-        0.0
-    };
     let music_start = Instant::now();
     let source = FileSource::spawn(
         song.name.clone(),
@@ -233,7 +227,6 @@ fn live_run(
     let frames = song.samples.len() * FRAME_RATE as usize / SAMPLE_RATE as usize + window;
     let mut watched = Watched {
         inner: &mut pipeline.targets,
-        delay_frames: delay_s * FRAME_RATE,
         played: vec![None; frames],
     };
     let stop = AtomicBool::new(false);
@@ -263,6 +256,7 @@ fn live_run(
     let played = std::mem::take(&mut watched.played);
     let held_after_first = pipeline.targets.held_after_first();
     let start_gap_s = pipeline.targets.music_at_dance_start_s().unwrap_or(0.0);
+    let song_start = pipeline.targets.frame_time_at_dance_start_s();
     polling.store(false, Ordering::Relaxed);
     let stage_us = poller.join().unwrap_or_default();
     let dance = pipeline.join();
@@ -279,7 +273,7 @@ fn live_run(
     let (robot_bas, gen_bas) = if event_s.is_none() {
         let path = out.join(format!("{}-{mode:?}.npz", song.name));
         // Delay mode is scored as if the loudspeaker were delayed with the dance.
-        recording.set_music_at_dance_start(start_gap_s - delay_s);
+        recording.set_music_at_dance_start(song_start.unwrap_or(0.0));
         recording
             .save(&path, &robot, RATE_HZ, &song.name)
             .map_err(|e| e.to_string())?;

@@ -190,10 +190,11 @@ fn check_music_clock(
         .position(|j| j.name == "r_sho_roll")
         .unwrap();
     let start = targets.music_at_dance_start_s().expect("the dance began");
-    let delay = match mode {
-        LiveMode::Delay => LiveConfig::default().delay_s,
-        LiveMode::Lookahead => 0.0,
-    };
+    let delay = LiveConfig {
+        mode,
+        ..LiveConfig::default()
+    }
+    .behind_music_s();
     // Dance rows only (not the soft start, not the ease to rest after the music); the
     // recording's clock starts with the music, to a few milliseconds.
     let rows: Vec<(f64, f32)> = (0..rec.len())

@@ -219,6 +219,7 @@ pub fn run_with(
     let failure = pipeline.targets.failure().map(str::to_owned);
     let held_after_first = pipeline.targets.held_after_first();
     let music_at_start = pipeline.targets.music_at_dance_start_s().unwrap_or(0.0);
+    let frame_at_start = pipeline.targets.frame_time_at_dance_start_s();
     let stats = Arc::clone(&pipeline.stats);
     pipeline.join();
     eprintln!(
@@ -234,12 +235,8 @@ pub fn run_with(
     {
         eprintln!("{line}");
     }
-    if let Some(rec) = &mut recording {
-        let delay = match args.mode {
-            LiveMode::Delay => args.delay,
-            LiveMode::Lookahead => 0.0,
-        };
-        rec.set_music_at_dance_start(music_at_start - delay);
+    if let (Some(rec), Some(s)) = (&mut recording, frame_at_start) {
+        rec.set_music_at_dance_start(s);
     }
     if let (Some(path), Some(rec)) = (&args.record, &recording) {
         let source = args

@@ -80,6 +80,13 @@ impl HopBuffer {
         self.music_at_dance_start
     }
 
+    /// Song time of the frame the dance's first tick played, seconds: the music time then,
+    /// less the delay. Tick time t plays the frame at this plus t.
+    pub fn frame_time_at_dance_start_s(&self) -> Option<f64> {
+        self.music_at_dance_start
+            .map(|m| m - self.delay_frames / self.fps)
+    }
+
     /// Ticks the loop held because a frame was late, after the first frame was served
     /// (the wait for the first window is expected and not counted).
     pub fn held_after_first(&self) -> u64 {
@@ -248,6 +255,8 @@ mod tests {
         assert_eq!(buf.at(0.0, &mut out), Target::Ready);
         let offset = buf.music_at_dance_start_s().expect("anchored");
         assert!((2.0..2.05).contains(&offset), "{offset}");
+        let frame_time = buf.frame_time_at_dance_start_s().expect("anchored");
+        assert!((frame_time - (offset - 0.5)).abs() < 1e-12, "{frame_time}");
         let expected = ((offset - 0.5) * 10.0) as f32;
         assert!((out[0] - expected).abs() < 1e-4, "{} vs {expected}", out[0]);
         assert_eq!(buf.at(1.0, &mut out), Target::Ready);

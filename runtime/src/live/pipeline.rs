@@ -49,6 +49,17 @@ pub struct LiveConfig {
     pub legs: LegMode,
 }
 
+impl LiveConfig {
+    /// How far the dance plays behind the music, seconds: the delay in delay mode, none in
+    /// lookahead.
+    pub fn behind_music_s(&self) -> f64 {
+        match self.mode {
+            LiveMode::Delay => self.delay_s,
+            LiveMode::Lookahead => 0.0,
+        }
+    }
+}
+
 impl Default for LiveConfig {
     fn default() -> Self {
         LiveConfig {
@@ -165,11 +176,14 @@ pub fn start_monitored(
     let (hops_tx, hops_rx) = bounded::<HopMessage>(HOP_SLOTS);
     let (recycle_tx, recycle_rx) = bounded::<Vec<f32>>(HOP_SLOTS * 2 + 2);
     let joints: Vec<String> = robot.joints.iter().map(|j| j.name.clone()).collect();
-    let delay_s = match config.mode {
-        LiveMode::Delay => config.delay_s,
-        LiveMode::Lookahead => 0.0,
-    };
-    let targets = HopBuffer::new(joints, FRAME_RATE, delay_s, started, hops_rx, recycle_tx);
+    let targets = HopBuffer::new(
+        joints,
+        FRAME_RATE,
+        config.behind_music_s(),
+        started,
+        hops_rx,
+        recycle_tx,
+    );
 
     let s = Arc::clone(&stats);
     let features = std::thread::Builder::new()
@@ -271,10 +285,7 @@ impl Generation {
     fn run(&mut self, rows_rx: &Receiver<FeatureMessage>, hops_tx: &Sender<HopMessage>) {
         let window = self.generator.window_frames();
         let hop = window / 2;
-        let delay_s = match self.config.mode {
-            LiveMode::Delay => self.config.delay_s,
-            LiveMode::Lookahead => 0.0,
-        };
+        let delay_s = self.config.behind_music_s();
         let retargeter = Retargeter::new(
             &self.robot,
             Options {

@@ -75,7 +75,11 @@ pub fn gaussian_smooth(x: &[f64], sigma: f64) -> Vec<f64> {
 /// Kinematic beats of `points` (one slice of joint positions a frame, metres): the frames
 /// where the smoothed mean speed has a local minimum.
 pub fn kinematic_beats<P: AsRef<[Vec3]>>(points: &[P]) -> Vec<usize> {
-    let s = gaussian_smooth(&mean_speed(points), SMOOTH_SIGMA_FRAMES);
+    local_minima(&gaussian_smooth(&mean_speed(points), SMOOTH_SIGMA_FRAMES))
+}
+
+/// Indices of a series' local minima: below the value before, not above the one after.
+pub fn local_minima(s: &[f64]) -> Vec<usize> {
     (1..s.len().saturating_sub(1))
         .filter(|&i| s[i] < s[i - 1] && s[i] <= s[i + 1])
         .collect()

@@ -9,7 +9,7 @@
 //! mean), the chance level printed beside it; `rayleigh_p` is the probability of a strength
 //! at least this large by chance (Zar, Biostatistical Analysis, eq. 27.4).
 
-use super::bas::gaussian_smooth;
+use super::bas::{gaussian_smooth, local_minima};
 use crate::motion::skeleton::JOINTS;
 use glam::Vec3;
 
@@ -69,10 +69,7 @@ pub fn phase_locking(events: &[usize], beats: &[usize]) -> Option<PhaseLocking> 
 /// local minimum.
 pub fn pelvis_bottoms(positions: &[[Vec3; JOINTS]]) -> Vec<usize> {
     let z: Vec<f64> = positions.iter().map(|p| f64::from(p[0].z)).collect();
-    let s = gaussian_smooth(&z, PELVIS_SMOOTH_SIGMA_FRAMES);
-    (1..s.len().saturating_sub(1))
-        .filter(|&i| s[i] < s[i - 1] && s[i] <= s[i + 1])
-        .collect()
+    local_minima(&gaussian_smooth(&z, PELVIS_SMOOTH_SIGMA_FRAMES))
 }
 
 #[cfg(test)]

@@ -2,7 +2,7 @@
 //! level, PFC, diversity, plausibility), or how well a robot played one (limits, speed,
 //! tracking), as a table or JSON.
 
-use crate::eval::dance::{CHANCE_SEED, DanceReport, evaluate, song_beats};
+use crate::eval::dance::{CHANCE_SEED, DanceReport, evaluate, song_beats, song_frames};
 use crate::eval::plausibility::{PoseScorer, threshold_of};
 use crate::eval::robot_beats::robot_alignment;
 use crate::eval::tracking::{TrackingReport, check, is_recording, read_recording};
@@ -94,11 +94,15 @@ fn run_dance(args: &EvalArgs) -> anyhow::Result<()> {
             trim_non_finite: true,
         },
     )?;
-    let (mut beats, song_frames) =
-        song_beats(song).with_context(|| format!("finding the beats of {}", song.display()))?;
-    if let Some(path) = &args.beats {
-        beats = read_beats(path)?;
-    }
+    let (beats, song_frames) = match &args.beats {
+        Some(path) => (
+            read_beats(path)?,
+            song_frames(song).with_context(|| format!("reading {}", song.display()))?,
+        ),
+        None => {
+            song_beats(song).with_context(|| format!("finding the beats of {}", song.display()))?
+        }
+    };
     let song_frames = args.length.map_or(song_frames, |l| {
         song_frames.min((l * crate::features::FRAME_RATE).round() as usize)
     });

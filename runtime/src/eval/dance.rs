@@ -48,6 +48,22 @@ pub fn song_beats(song: &Path) -> Result<(Vec<usize>, usize), EvalError> {
     Ok((features.events(BEAT.start), features.frames()))
 }
 
+/// The length of a song in feature frames (30 fps), from its audio alone: for beats given
+/// some other way, without running the extractor.
+pub fn song_frames(song: &Path) -> Result<usize, EvalError> {
+    let samples = crate::audio::load_mono(song, SAMPLE_RATE)?;
+    let checked = if samples.is_empty() {
+        Err(crate::features::FeatureError::Empty)
+    } else {
+        crate::features::check_finite(&samples, 0)
+    };
+    checked.map_err(|source| EvalError::Features {
+        path: song.into(),
+        source,
+    })?;
+    Ok(crate::features::frame_count(samples.len()))
+}
+
 /// World joint positions of every pose, metres.
 pub fn positions(motion: &Motion) -> Vec<[Vec3; JOINTS]> {
     motion.poses.iter().map(fk::joint_positions).collect()

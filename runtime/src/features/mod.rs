@@ -129,6 +129,12 @@ impl Features {
     }
 }
 
+/// Frames of features a signal of `samples` samples gives (frame t centred on sample
+/// t · 512; a single sample gives one).
+pub fn frame_count(samples: usize) -> usize {
+    1 + samples / HOP
+}
+
 /// Checks samples for NaN and infinity; `offset` is the index of `samples[0]`.
 pub(crate) fn check_finite(samples: &[f32], offset: usize) -> Result<(), FeatureError> {
     match samples.iter().position(|s| !s.is_finite()) {
@@ -183,7 +189,7 @@ impl Extractor {
             return Err(FeatureError::Empty);
         }
         check_finite(samples, 0)?;
-        let frames = 1 + samples.len() / HOP;
+        let frames = frame_count(samples.len());
         let mut front = FrontEnd::mel_only();
         front.push(samples);
         front.finish();

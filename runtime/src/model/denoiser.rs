@@ -9,7 +9,7 @@ use super::chunks::Chunks;
 use super::encoder::MusicTokens;
 use super::error::ModelError;
 use super::load::{batch_of, expect_shape, plan};
-use super::manifest::Manifest;
+use super::manifest::{GraphSpec, Manifest};
 use super::onnx::{OnnxPlan, Threads};
 use crate::motion::frame::FRAME_LEN;
 use crate::sampler::schedule::Timestep;
@@ -28,6 +28,45 @@ pub struct Denoiser {
     guidance: WindowBatch,
 }
 
+/// Plan a step graph (`guided`: it also takes the guidance weight) and check its shapes:
+/// x_t, t, memory, standing[, guidance] in, x0 out.
+fn step_plan(
+    manifest: &Manifest,
+    key: &str,
+    spec: &GraphSpec,
+    windows: usize,
+    width: usize,
+    guided: bool,
+    threads: Threads,
+) -> Result<OnnxPlan, ModelError> {
+    let inputs = if guided { 5 } else { 4 };
+    let step = plan(manifest, key, spec, windows, inputs, 1, threads)?;
+    let b = batch_of(&step);
+    let f = manifest.window;
+    let expected = [
+        vec![b, f, FRAME_LEN],
+        vec![b],
+        vec![b, f, width],
+        vec![b, FRAME_LEN],
+        vec![b],
+    ];
+    for (i, want) in expected[..inputs].iter().enumerate() {
+        expect_shape(
+            manifest,
+            format!("graphs.{key}.inputs[{i}] ('{}').shape", spec.inputs[i].name),
+            want,
+            step.input_shape(i),
+        )?;
+    }
+    expect_shape(
+        manifest,
+        format!("graphs.{key}.outputs[0].shape"),
+        &[b, f, FRAME_LEN],
+        step.output_shape(0),
+    )?;
+    Ok(step)
+}
+
 impl Denoiser {
     /// Load the manifest's `denoiser_step` for `windows` windows a call; `standing` is the
     /// normalised prior token, `width` the music memory's floats per frame.
@@ -38,51 +77,27 @@ impl Denoiser {
         width: usize,
         threads: Threads,
     ) -> Result<Self, ModelError> {
-        let spec = &manifest.graphs.denoiser_step;
-        let guided = plan(manifest, "denoiser_step", spec, windows, 5, 1, threads)?;
-        let b = batch_of(&guided);
         let f = manifest.window;
-        let expected = [
-            vec![b, f, FRAME_LEN],
-            vec![b],
-            vec![b, f, width],
-            vec![b, FRAME_LEN],
-            vec![b],
-        ];
-        for (i, want) in expected.iter().enumerate() {
-            expect_shape(
-                manifest,
-                format!(
-                    "graphs.denoiser_step.inputs[{i}] ('{}').shape",
-                    spec.inputs[i].name
-                ),
-                want,
-                guided.input_shape(i),
-            )?;
-        }
-        expect_shape(
+        let guided = step_plan(
             manifest,
-            "graphs.denoiser_step.outputs[0].shape".into(),
-            &[b, f, FRAME_LEN],
-            guided.output_shape(0),
+            "denoiser_step",
+            &manifest.graphs.denoiser_step,
+            windows,
+            width,
+            true,
+            threads,
         )?;
+        let b = batch_of(&guided);
         let conditioned = match &manifest.graphs.denoiser_step_cond {
             Some(spec) => {
                 let key = "denoiser_step_cond";
-                let cond = plan(manifest, key, spec, windows, 4, 1, threads)?;
-                for (i, want) in expected[..4].iter().enumerate() {
-                    expect_shape(
-                        manifest,
-                        format!("graphs.{key}.inputs[{i}] ('{}').shape", spec.inputs[i].name),
-                        want,
-                        cond.input_shape(i),
-                    )?;
-                }
+                let cond = step_plan(manifest, key, spec, windows, width, false, threads)?;
+                // One chunking serves both graphs: the same windows a call.
                 expect_shape(
                     manifest,
-                    format!("graphs.{key}.outputs[0].shape"),
-                    &[b, f, FRAME_LEN],
-                    cond.output_shape(0),
+                    format!("graphs.{key}.inputs[0].shape[0]"),
+                    &[b],
+                    &[batch_of(&cond)],
                 )?;
                 Some(cond)
             }

@@ -88,6 +88,17 @@ fn live_mode_dances_a_file_played_as_live() {
         !short.status.success() && err.contains("--delay must be at least 4.37 s"),
         "{err}"
     );
+    // A step count the model's schedule does not have is refused before the music starts.
+    let steps = Command::new(PAMD)
+        .args(["live", "--robot", "op3", "--sim", "--steps", "0", "--input"])
+        .arg(&song)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&steps.stderr);
+    assert!(
+        !steps.status.success() && err.contains("--steps 0") && err.contains("sampling steps"),
+        "{err}"
+    );
 }
 
 #[test]

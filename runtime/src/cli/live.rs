@@ -68,6 +68,10 @@ pub struct LiveArgs {
     /// Seed of the sampler's noise.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// DDIM steps a window (default: the model's). Fewer steps leave more headroom on a
+    /// slow CPU and cost foot contact quality (models/MODEL_CARD.md).
+    #[arg(long)]
+    steps: Option<usize>,
     /// Classifier-free guidance weight (default: the model's). Weight 1 runs one pass a
     /// step; 2 costs twice that but left fewer implausible frames in live mode's inpainted
     /// windows (models/MODEL_CARD.md).
@@ -146,6 +150,11 @@ pub fn run(args: LiveArgs) -> anyhow::Result<()> {
             bail!("--guidance {w}: expected a finite weight of 0 or more");
         }
         windows.options_mut().guidance = w;
+    }
+    if let Some(steps) = args.steps {
+        windows
+            .set_steps(steps)
+            .with_context(|| format!("--steps {steps}"))?;
     }
     let monitor = monitor(&dir, args.plausibility, args.plausibility_threshold)?;
     run_with(args, Box::new(windows), monitor)

@@ -7,8 +7,9 @@ use super::noise::{NoiseSource, SeededNoise};
 use crate::features::{FEATURE_DIM, FeatureRow};
 use crate::live::{GenerateError, WindowGenerator};
 use crate::model::{Generation, Manifest, RootXy, Threads, WindowBatch};
-use crate::motion::Pose;
+use crate::motion::contacts::foot_contacts;
 use crate::motion::frame::{FRAME_LEN, decode_frame, encode};
+use crate::motion::{Fps, Pose};
 use std::path::Path;
 
 /// The shipped (or any) model generating live windows.
@@ -41,10 +42,34 @@ impl ModelWindows {
         })
     }
 
+    /// Sample each window in `steps` DDIM steps, if the model's schedule has that many.
+    pub fn set_steps(&mut self, steps: usize) -> Result<(), SampleError> {
+        self.generator.models().schedule.ddim_steps(steps)?;
+        self.options.ddim.steps = steps;
+        Ok(())
+    }
+
     /// The sampling options (steps, guidance), to change before dancing.
     pub fn options_mut(&mut self) -> &mut SampleOptions {
         &mut self.options
     }
+}
+
+/// The frames already played as the model's frames: foot contacts labelled by the rule the
+/// training data was labelled with, root x, y relative to `origin`. Contacts left at zero read
+/// as both feet in the air, which the model never saw beside planted feet; at guidance 1 its
+/// inpainted windows then drifted into implausible poses.
+fn known_frames(keep: &[Pose], origin: [f32; 2]) -> Vec<f32> {
+    let contacts = foot_contacts(keep, Fps::CONTRACT);
+    let mut known = Vec::with_capacity(keep.len() * FRAME_LEN);
+    for (pose, &c) in keep.iter().zip(&contacts) {
+        let mut frame = encode(pose, c);
+        for (k, &d) in ROOT_XY.iter().enumerate() {
+            frame[d] -= origin[k];
+        }
+        known.extend_from_slice(&frame);
+    }
+    known
 }
 
 impl WindowGenerator for ModelWindows {
@@ -72,14 +97,7 @@ impl WindowGenerator for ModelWindows {
             (Some(first), true) => [first.root.x, first.root.y],
             _ => [0.0, 0.0],
         };
-        let mut known: Vec<f32> = Vec::with_capacity(keep.len() * FRAME_LEN);
-        for pose in keep {
-            let mut frame = encode(pose, [0.0; 4]);
-            for (k, &d) in ROOT_XY.iter().enumerate() {
-                frame[d] -= origin[k];
-            }
-            known.extend_from_slice(&frame);
-        }
+        let mut known = known_frames(keep, origin);
         self.generator.models().normalise.normalise(&mut known);
         let mut x = WindowBatch::zeros(1, window, FRAME_LEN);
         self.noise.fill(x.as_mut_slice());
@@ -120,5 +138,34 @@ impl WindowGenerator for ModelWindows {
             })
             .collect();
         Ok(poses)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    #[test]
+    fn known_frames_carry_contacts_and_rebased_root() {
+        // Standing still: every foot joint is planted. Walking at 1 m/s: none is.
+        let still = vec![Pose::standing(); 5];
+        let walking: Vec<Pose> = (0..5)
+            .map(|i| {
+                let mut p = Pose::standing();
+                p.root += Vec3::new(i as f32 / 30.0, 0.0, 0.0);
+                p
+            })
+            .collect();
+        let origin = [walking[0].root.x, walking[0].root.y];
+        for (poses, want) in [(&still, 1.0), (&walking, 0.0)] {
+            let known = known_frames(poses, origin);
+            assert_eq!(known.len(), poses.len() * FRAME_LEN);
+            for (frame, pose) in known.chunks(FRAME_LEN).zip(poses.iter()) {
+                assert_eq!(&frame[..4], &[want; 4]);
+                assert!((frame[ROOT_XY[0]] - (pose.root.x - origin[0])).abs() < 1e-6);
+                assert!((frame[ROOT_XY[1]] - (pose.root.y - origin[1])).abs() < 1e-6);
+            }
+        }
     }
 }

@@ -22,6 +22,9 @@ class Config:
     T: int = 1000
     default_steps: int = 20
     guidance: float = 2.0
+    # Decay of the exponential moving average of the weights that validation, the best
+    # checkpoint and export use (EDGE samples from such an average too).
+    ema: float = 0.999
     # Loss weights: EDGE's reconstruction, velocity, FK and foot terms, plus PMC's NDF term.
     w_recon: float = 0.636
     w_vel: float = 2.964

@@ -70,7 +70,8 @@ class PriorGraph(nn.Module):
 
 def load(cfg, ckpt: Path):
     ck = torch.load(ckpt, map_location="cpu", weights_only=False)
-    sd = ck["models"]
+    # The moving average of the weights where the checkpoint has one (validation used it).
+    sd = ck.get("ema") or ck["models"]
     m = Models(cfg, sd["normaliser.lo"].numpy(), (sd["normaliser.lo"] + sd["normaliser.span"]).numpy(),
                sd["f_lo"].numpy(), (sd["f_lo"] + sd["f_span"]).numpy())
     m.load_state_dict(sd)

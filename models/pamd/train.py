@@ -4,7 +4,8 @@
     torchrun --nproc_per_node=N -m pamd.train --config paper   # DDP (untested here: no GPU)
 
 Checkpoints go to models/cache/ckpt/CONFIG.pt (latest) and CONFIG_best.pt (lowest held-out
-reconstruction loss); --resume continues from the latest, phase, step and optimiser included.
+loss of the weights' moving average, which export uses); --resume continues from the latest,
+phase, step, optimiser and average included.
 """
 
 import argparse
@@ -140,11 +141,43 @@ def draw(cfg, b, shape, gen, dev):
     return t.to(dev), noise.to(dev), drop.to(dev)
 
 
-def save(path, m, opt, state, cfg):
+def save(path, m, opt, state, cfg, ema=None):
     tmp = str(path) + ".tmp"
     torch.save({"models": m.state_dict(), "opt": opt.state_dict() if opt else None, "state": state,
-                "config": cfg.dict()}, tmp)
+                "config": cfg.dict(), "ema": ema}, tmp)
     os.replace(tmp, path)
+
+
+class Ema:
+    """Exponential moving average of a module's trainable weights; frozen ones and buffers are
+    copied."""
+
+    def __init__(self, module: torch.nn.Module, decay: float, state=None):
+        self.decay = decay
+        self.trained = {n for n, p in module.named_parameters() if p.requires_grad}
+        self.avg = state if state is not None else {k: v.detach().clone() for k, v in module.state_dict().items()}
+
+    @torch.no_grad()
+    def update(self, module: torch.nn.Module):
+        for k, v in module.state_dict().items():
+            if k in self.trained:
+                self.avg[k].mul_(self.decay).add_(v, alpha=1 - self.decay)
+            else:
+                self.avg[k].copy_(v)
+
+    def swapped_in(self, module: torch.nn.Module):
+        """Context: `module` holds the averaged weights inside, its own again after."""
+        ema = self
+
+        class Swap:
+            def __enter__(self):
+                self.own = {k: v.detach().clone() for k, v in module.state_dict().items()}
+                module.load_state_dict(ema.avg)
+
+            def __exit__(self, *exc):
+                module.load_state_dict(self.own)
+
+        return Swap()
 
 
 def main():
@@ -181,6 +214,7 @@ def main():
         pq = frame_quats(torch.from_numpy(d["train_poses"][::3]))
     ac = torch.from_numpy(alphas_cumprod(cfg.T))
 
+    resumed_ema = None
     state = {"phase": "ndf", "step": 0, "ndf_step": 0, "best": float("inf"), "elapsed_s": 0.0,
              "height": height, "log": []}
     ndf_opt = torch.optim.Adam(m.ndf.parameters(), lr=1e-3)
@@ -195,6 +229,7 @@ def main():
             for group in opt.param_groups:
                 group["lr"] = cfg.lr
         print(f"resumed {latest}: phase {state['phase']} step {state['step']} ndf {state['ndf_step']}")
+        resumed_ema = ck.get("ema")
     gen = torch.Generator().manual_seed(1234 + state["step"] + state["ndf_step"] + rank)
     t_last = time.time()
     t0 = time.time()
@@ -225,6 +260,9 @@ def main():
             save(latest, m, None, state, cfg)
     for p in m.ndf.parameters():
         p.requires_grad_(False)
+    # Averaged from the first denoiser step (the prior is trained by then); a checkpoint from
+    # before the average existed starts it at its own weights.
+    ema = Ema(m, cfg.ema, resumed_ema)
     objective = Objective(m, cfg, ac).to(dev)
     step_fn = objective
     if ddp:
@@ -240,13 +278,14 @@ def main():
         total.backward()
         torch.nn.utils.clip_grad_norm_(params, 1.0)
         opt.step()
+        ema.update(m)
         state["step"] += 1
         if state["step"] % 25 == 0:
             log({"phase": "denoiser", "step": state["step"], "total": total.item(),
                  **{k: v.item() for k, v in parts.items()}})
         end = state["step"] >= limit
         if (time.time() - t_last > cfg.ckpt_every_s or end) and rank == 0:
-            with torch.no_grad():
+            with torch.no_grad(), ema.swapped_in(m):
                 vd = draw(cfg, len(vx), vx.shape, torch.Generator().manual_seed(vgen_seed), dev)
                 vt, vp = objective(vx.to(dev), vf.to(dev), vs.to(dev), *vd)
             state["elapsed_s"] += time.time() - t0; t0 = time.time()
@@ -256,8 +295,8 @@ def main():
             log(rec)
             if vt.item() < state["best"]:
                 state["best"] = vt.item()
-                save(best, m, None, state, cfg)
-            save(latest, m, opt, state, cfg)
+                save(best, m, None, state, cfg, ema.avg)
+            save(latest, m, opt, state, cfg, ema.avg)
             t_last = time.time()
 
 

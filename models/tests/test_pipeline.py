@@ -43,6 +43,15 @@ def test_tiny_trains_exports_and_matches_onnx(tmp_path):
     subprocess.run([py, "-m", "pamd.train", "--config", "tiny"], cwd=HERE, env=env, check=True)
     ckpt = cache / "ckpt" / "tiny.pt"
     assert ckpt.exists()
+    # The checkpoint carries the weights' moving average: the prior as trained (frozen before
+    # the average starts), the denoiser behind its trained weights.
+    import torch
+    ck = torch.load(ckpt, map_location="cpu", weights_only=False)
+    ema, own = ck["ema"], ck["models"]
+    ndf = [k for k in own if k.startswith("ndf.")]
+    assert ndf and all(torch.equal(ema[k], own[k]) for k in ndf)
+    moved = [k for k in own if k.startswith("denoiser.") and own[k].is_floating_point()]
+    assert any(not torch.equal(ema[k], own[k]) for k in moved)
     # Resuming past the end trains nothing more but must load cleanly.
     subprocess.run([py, "-m", "pamd.train", "--config", "tiny", "--resume", "--max-steps", "5"],
                    cwd=HERE, env=env, check=True)

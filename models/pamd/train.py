@@ -9,6 +9,7 @@ phase, step, optimiser and average included.
 """
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -165,19 +166,15 @@ class Ema:
             else:
                 self.avg[k].copy_(v)
 
+    @contextlib.contextmanager
     def swapped_in(self, module: torch.nn.Module):
         """Context: `module` holds the averaged weights inside, its own again after."""
-        ema = self
-
-        class Swap:
-            def __enter__(self):
-                self.own = {k: v.detach().clone() for k, v in module.state_dict().items()}
-                module.load_state_dict(ema.avg)
-
-            def __exit__(self, *exc):
-                module.load_state_dict(self.own)
-
-        return Swap()
+        own = {k: v.detach().clone() for k, v in module.state_dict().items()}
+        module.load_state_dict(self.avg)
+        try:
+            yield
+        finally:
+            module.load_state_dict(own)
 
 
 def main():

@@ -52,16 +52,10 @@ pub fn song_beats(song: &Path) -> Result<(Vec<usize>, usize), EvalError> {
 /// some other way, without running the extractor.
 pub fn song_frames(song: &Path) -> Result<usize, EvalError> {
     let samples = crate::audio::load_mono(song, SAMPLE_RATE)?;
-    let checked = if samples.is_empty() {
-        Err(crate::features::FeatureError::Empty)
-    } else {
-        crate::features::check_finite(&samples, 0)
-    };
-    checked.map_err(|source| EvalError::Features {
+    crate::features::signal_frames(&samples).map_err(|source| EvalError::Features {
         path: song.into(),
         source,
-    })?;
-    Ok(crate::features::frame_count(samples.len()))
+    })
 }
 
 /// World joint positions of every pose, metres.

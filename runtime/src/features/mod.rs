@@ -129,10 +129,14 @@ impl Features {
     }
 }
 
-/// Frames of features a signal of `samples` samples gives (frame t centred on sample
-/// t · 512; a single sample gives one).
-pub fn frame_count(samples: usize) -> usize {
-    1 + samples / HOP
+/// Frames of features a whole signal gives (frame t centred on sample t · 512; a single
+/// sample gives one), once it is checked to be non-empty and finite.
+pub fn signal_frames(samples: &[f32]) -> Result<usize, FeatureError> {
+    if samples.is_empty() {
+        return Err(FeatureError::Empty);
+    }
+    check_finite(samples, 0)?;
+    Ok(1 + samples.len() / HOP)
 }
 
 /// Checks samples for NaN and infinity; `offset` is the index of `samples[0]`.
@@ -185,11 +189,7 @@ impl Extractor {
     ///
     /// Any non-empty signal gives `1 + len / 512` frames (a single sample gives one).
     pub fn offline(&self, samples: &[f32]) -> Result<Features, FeatureError> {
-        if samples.is_empty() {
-            return Err(FeatureError::Empty);
-        }
-        check_finite(samples, 0)?;
-        let frames = frame_count(samples.len());
+        let frames = signal_frames(samples)?;
         let mut front = FrontEnd::mel_only();
         front.push(samples);
         front.finish();

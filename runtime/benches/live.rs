@@ -518,13 +518,17 @@ fn main() {
         }
     }
 
-    let scheduling = std::thread::spawn(|| match RealTime::promote(LOOP_PRIORITY) {
-        Ok(_) if realtime_asked() => format!("SCHED_FIFO {LOOP_PRIORITY}"),
-        Ok(_) => "normal priority (PAMD_LIVE_REALTIME=1 for SCHED_FIFO)".to_string(),
-        Err(e) => format!("normal priority ({e})"),
-    })
-    .join()
-    .unwrap_or_default();
+    // Whether the loop's promotion will succeed, tried on a throwaway thread when asked for.
+    let scheduling = if realtime_asked() {
+        std::thread::spawn(|| match RealTime::promote(LOOP_PRIORITY) {
+            Ok(_) => format!("SCHED_FIFO {LOOP_PRIORITY}"),
+            Err(e) => format!("normal priority ({e})"),
+        })
+        .join()
+        .unwrap_or_default()
+    } else {
+        "normal priority (PAMD_LIVE_REALTIME=1 for SCHED_FIFO)".to_string()
+    };
     println!(
         "## Live mode, model {} (one generation thread; output loop at {scheduling})",
         dir.display()

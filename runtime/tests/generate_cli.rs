@@ -195,6 +195,12 @@ fn bad_arguments_are_refused() {
         ("--length=-3", "--length"),
         ("--length=0", "--length"),
         ("--threads=0", "--threads"),
+        (
+            "--guidance=-1",
+            "guidance weight -1: expected a finite weight",
+        ),
+        ("--guidance=NaN", "--guidance NaN"),
+        ("--eta=1.5", "eta 1.5: expected a value from 0"),
     ] {
         let out = generate(&[
             dir.join("song.wav").to_str().unwrap(),

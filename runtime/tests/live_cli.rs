@@ -99,6 +99,23 @@ fn live_mode_dances_a_file_played_as_live() {
         !steps.status.success() && err.contains("--steps 0") && err.contains("sampling steps"),
         "{err}"
     );
+    let guidance = Command::new(PAMD)
+        .args([
+            "live",
+            "--robot",
+            "op3",
+            "--sim",
+            "--guidance=-2",
+            "--input",
+        ])
+        .arg(&song)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&guidance.stderr);
+    assert!(
+        !guidance.status.success() && err.contains("guidance weight -2"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -12,7 +12,7 @@ use crate::audio::load_mono;
 use crate::features::{self, Extractor};
 use crate::model::{Generation, Manifest, Threads, default_dir};
 use crate::motion::Metadata;
-use crate::sampler::{Generator, SeededNoise, prepare_music};
+use crate::sampler::{Generator, SeededNoise, ddim_eta, guidance_weight, prepare_music};
 
 /// `pamd generate` arguments.
 #[derive(Debug, Args)]
@@ -55,6 +55,12 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         && !(l.is_finite() && l > 0.0)
     {
         bail!("--length {l}: expected a positive number of seconds");
+    }
+    if let Some(w) = args.guidance {
+        guidance_weight(w).with_context(|| format!("--guidance {w}"))?;
+    }
+    if let Some(e) = args.eta {
+        ddim_eta(e).with_context(|| format!("--eta {e}"))?;
     }
     if args.threads == 0 {
         bail!("--threads 0: expected at least one thread");

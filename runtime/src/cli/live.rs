@@ -146,10 +146,9 @@ pub fn run(args: LiveArgs) -> anyhow::Result<()> {
                 )
             })?;
     if let Some(w) = args.guidance {
-        if !(w.is_finite() && w >= 0.0) {
-            bail!("--guidance {w}: expected a finite weight of 0 or more");
-        }
-        windows.options_mut().guidance = w;
+        windows
+            .set_guidance(w)
+            .with_context(|| format!("--guidance {w}"))?;
     }
     if let Some(steps) = args.steps {
         windows

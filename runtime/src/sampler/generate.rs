@@ -25,6 +25,46 @@ pub struct SampleOptions {
     pub refine: bool,
 }
 
+impl SampleOptions {
+    /// The options the sampler accepts (see [`guidance_weight`] and [`ddim_eta`]); the step
+    /// count is checked against the model's schedule.
+    pub fn check(&self) -> Result<(), OptionError> {
+        guidance_weight(self.guidance)?;
+        ddim_eta(self.ddim.eta)?;
+        Ok(())
+    }
+}
+
+/// A guidance weight the sampler accepts: finite, 0 or more.
+pub fn guidance_weight(w: f32) -> Result<f32, OptionError> {
+    if w.is_finite() && w >= 0.0 {
+        Ok(w)
+    } else {
+        Err(OptionError::Guidance(w))
+    }
+}
+
+/// A DDIM eta the sampler accepts: 0 to 1. Past 1 the step's fresh noise outgrows the step
+/// and the update takes the root of a negative number.
+pub fn ddim_eta(eta: f32) -> Result<f32, OptionError> {
+    if (0.0..=1.0).contains(&eta) {
+        Ok(eta)
+    } else {
+        Err(OptionError::Eta(eta))
+    }
+}
+
+/// A sampling option out of its range.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum OptionError {
+    /// The guidance weight is negative or not finite.
+    #[error("guidance weight {0}: expected a finite weight of 0 or more")]
+    Guidance(f32),
+    /// Eta is outside [0, 1] or not a number.
+    #[error("eta {0}: expected a value from 0 (deterministic) to 1")]
+    Eta(f32),
+}
+
 /// Wall time spent in each stage of one dance.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct StageTimes {
@@ -58,6 +98,9 @@ pub enum GenerateError {
     /// The step count does not fit the schedule.
     #[error(transparent)]
     Schedule(#[from] ScheduleError),
+    /// A sampling option is out of range.
+    #[error(transparent)]
+    Options(#[from] OptionError),
     /// Fewer feature frames than the plan covers.
     #[error("the windows cover {needed} feature frames, got {got}")]
     Features {
@@ -222,6 +265,7 @@ impl Generator {
         on_step: impl FnMut(usize, usize),
         times: &mut StageTimes,
     ) -> Result<(), GenerateError> {
+        options.check()?;
         let steps = self.models.schedule.ddim_steps(options.ddim.steps)?;
         let mut eps = vec![0.0f32; known.map_or(0, <[f32]>::len)];
         let mut inpaint_noise = super::noise::SeededNoise::new(0x1a2b_3c4d);
@@ -328,5 +372,28 @@ mod tests {
         assert_eq!(m.samples[89 * HOP], 0.1);
         assert_eq!(m.samples[91 * HOP], 0.0);
         assert_eq!(samples_for_frames(1), 1);
+    }
+
+    #[test]
+    fn options_out_of_range_are_refused() {
+        assert_eq!(guidance_weight(0.0), Ok(0.0));
+        assert_eq!(guidance_weight(2.5), Ok(2.5));
+        for w in [-0.5, f32::NAN, f32::INFINITY] {
+            assert!(matches!(guidance_weight(w), Err(OptionError::Guidance(_))));
+        }
+        assert_eq!(ddim_eta(1.0), Ok(1.0));
+        for eta in [-0.1, 1.01, f32::NAN] {
+            assert!(matches!(ddim_eta(eta), Err(OptionError::Eta(_))));
+        }
+        let options = SampleOptions {
+            ddim: DdimConfig {
+                steps: 20,
+                eta: 0.0,
+                clip_x0: None,
+            },
+            guidance: -1.0,
+            refine: true,
+        };
+        assert_eq!(options.check(), Err(OptionError::Guidance(-1.0)));
     }
 }

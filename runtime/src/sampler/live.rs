@@ -49,9 +49,15 @@ impl ModelWindows {
         Ok(())
     }
 
-    /// The sampling options (steps, guidance), to change before dancing.
-    pub fn options_mut(&mut self) -> &mut SampleOptions {
-        &mut self.options
+    /// Sample each window at guidance weight `w` (finite, 0 or more).
+    pub fn set_guidance(&mut self, w: f32) -> Result<(), SampleError> {
+        let options = SampleOptions {
+            guidance: w,
+            ..self.options
+        };
+        options.check()?;
+        self.options = options;
+        Ok(())
     }
 }
 

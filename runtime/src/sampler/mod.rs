@@ -13,8 +13,8 @@ pub mod schedule;
 
 pub use ddim::{DdimConfig, Times, X0Predictor};
 pub use generate::{
-    Dance, GenerateError, Generator, PreparedMusic, SampleOptions, StageTimes, prepare_music,
-    samples_for_frames,
+    Dance, GenerateError, Generator, OptionError, PreparedMusic, SampleOptions, StageTimes,
+    ddim_eta, guidance_weight, prepare_music, samples_for_frames,
 };
 pub use long::WindowPlan;
 pub use noise::{NoiseSource, ReplayNoise, SeededNoise};

@@ -32,6 +32,9 @@ class Config:
     w_foot: float = 10.942
     w_ndf: float = 0.1
     w_refine: float = 1.0
+    # The root's acceleration error, (m/s²)²: about 1000 from a model trained without it, under
+    # 10 after a few hundred steps with it.
+    w_root_acc: float = 1e-3
 
     def dict(self):
         return asdict(self)

@@ -97,6 +97,12 @@ class Models(torch.nn.Module):
         return 2 * (f - self.f_lo) / self.f_span - 1
 
 
+def root_acceleration(frames: torch.Tensor, fps: float = 30.0) -> torch.Tensor:
+    """Second difference of the root translation of metric frames (B, N, 151), in m/s²."""
+    r = frames[..., 4:7]
+    return (r[:, 2:] - 2 * r[:, 1:-1] + r[:, :-2]) * fps ** 2
+
+
 class Objective(torch.nn.Module):
     """The denoiser's training loss as a module, so DDP sees its forward pass."""
 
@@ -116,6 +122,9 @@ class Objective(torch.nn.Module):
         pm, gm = m.normaliser.denorm(pred), m.normaliser.denorm(x0)
         pj, gj = frame_positions(pm), frame_positions(gm)
         out["fk"] = F.mse_loss(pj, gj)
+        # Min-max normalisation spreads root x, y over about 7 m, so the other terms leave
+        # centimetre jitter in the root; this term holds its acceleration to the truth's.
+        out["root_acc"] = F.mse_loss(root_acceleration(pm), root_acceleration(gm))
         foot_v = pj[:, 1:, FEET] - pj[:, :-1, FEET]
         static = (pm[:, :-1, :4] > 0.95).float()[..., None]
         out["foot"] = (foot_v * static).pow(2).mean()
@@ -130,7 +139,8 @@ class Objective(torch.nn.Module):
         rstatic = (gm[:, :-1, :4] > 0.5).float()[..., None]
         out["refine"] = F.mse_loss(ref, x0) + F.mse_loss(rj, gj) + 10 * (rv * rstatic).pow(2).mean()
         total = (cfg.w_recon * out["recon"] + cfg.w_vel * out["vel"] + cfg.w_fk * out["fk"]
-                 + cfg.w_foot * out["foot"] + cfg.w_ndf * out["ndf"] + cfg.w_refine * out["refine"])
+                 + cfg.w_foot * out["foot"] + cfg.w_ndf * out["ndf"] + cfg.w_refine * out["refine"]
+                 + cfg.w_root_acc * out["root_acc"])
         return total, out
 
 
@@ -184,6 +194,9 @@ def main():
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--max-steps", type=int, default=None, help="stop after this many denoiser steps")
     ap.add_argument("--ckpt-dir", type=Path, default=CKPT)
+    ap.add_argument("--init", type=Path, default=None,
+                    help="start from another run's checkpoint (weights, step, optimiser, average); "
+                         "its best loss is forgotten, since this run's objective may differ")
     a = ap.parse_args()
     cfg = CONFIGS[a.config]
     torch.set_num_threads(a.threads)
@@ -217,15 +230,21 @@ def main():
     ndf_opt = torch.optim.Adam(m.ndf.parameters(), lr=1e-3)
     params = [p for n, p in m.named_parameters() if not n.startswith("ndf.")]
     opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=0.0)
-    if a.resume and latest.exists():
-        ck = torch.load(latest, map_location=dev, weights_only=False)
+    start = latest if a.resume and latest.exists() else a.init
+    if a.resume and latest.exists() and a.init is not None:
+        print(f"--init {a.init} ignored: resuming {latest}")
+    if start is not None:
+        ck = torch.load(start, map_location=dev, weights_only=False)
         m.load_state_dict(ck["models"])
         state = ck["state"]
         if ck["opt"] is not None:
             (ndf_opt if state["phase"] == "ndf" else opt).load_state_dict(ck["opt"])
             for group in opt.param_groups:
                 group["lr"] = cfg.lr
-        print(f"resumed {latest}: phase {state['phase']} step {state['step']} ndf {state['ndf_step']}")
+        if start != latest:
+            state["best"] = float("inf")
+            state["init"] = f"{start} at step {state['step']}"
+        print(f"resumed {start}: phase {state['phase']} step {state['step']} ndf {state['ndf_step']}")
         resumed_ema = ck.get("ema")
     gen = torch.Generator().manual_seed(1234 + state["step"] + state["ndf_step"] + rank)
     t_last = time.time()

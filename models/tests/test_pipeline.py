@@ -55,6 +55,14 @@ def test_tiny_trains_exports_and_matches_onnx(tmp_path):
     # Resuming past the end trains nothing more but must load cleanly.
     subprocess.run([py, "-m", "pamd.train", "--config", "tiny", "--resume", "--max-steps", "5"],
                    cwd=HERE, env=env, check=True)
+    # Fine-tuning from that checkpoint into another folder: its weights, step and optimiser,
+    # a fresh best (the objective may differ), and the root-acceleration term logged.
+    ft = tmp_path / "finetune"
+    subprocess.run([py, "-m", "pamd.train", "--config", "tiny", "--init", str(ckpt), "--ckpt-dir", str(ft),
+                    "--max-steps", "7"], cwd=HERE, env=env, check=True)
+    tuned = torch.load(ft / "tiny.pt", map_location="cpu", weights_only=False)["state"]
+    assert tuned["step"] == 7 and tuned["init"].startswith(str(ckpt))
+    assert "val_root_acc" in tuned["log"][-1] and tuned["best"] == tuned["log"][-1]["val_total"]
     out = tmp_path / "export"
     subprocess.run([py, "-m", "pamd.export", "--config", "tiny", "--out", str(out)], cwd=HERE,
                    env=env, check=True)
@@ -64,3 +72,17 @@ def test_tiny_trains_exports_and_matches_onnx(tmp_path):
     r = subprocess.run([py, "-m", "pamd.parity", "--config", "tiny", "--dir", str(out), "--max", "1e-4"],
                        cwd=HERE, env=env, check=True, capture_output=True, text=True)
     assert "max abs diff" in r.stdout
+
+
+def test_root_acceleration_is_the_second_difference_in_metres_per_second_squared():
+    from pamd.train import root_acceleration
+    import torch
+    t = torch.arange(10, dtype=torch.float64) / 30.0
+    x = torch.zeros(1, 10, 151, dtype=torch.float64)
+    x[0, :, 4] = 0.5 * 3.0 * t ** 2  # 3 m/s² along x
+    x[0, :, 5] = 2.0 * t  # constant speed along y
+    a = root_acceleration(x)
+    assert a.shape == (1, 8, 3)
+    assert torch.allclose(a[..., 0], torch.full((1, 8), 3.0, dtype=torch.float64))
+    assert torch.allclose(a[..., 1:], torch.zeros(1, 8, 2, dtype=torch.float64), atol=1e-9)
+

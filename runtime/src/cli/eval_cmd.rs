@@ -220,6 +220,11 @@ fn print_dance(args: &EvalArgs, song: &Path, r: &DanceReport, trimmed: bool) {
         opt(r.pfc, 3, "- (under 3 frames)")
     );
     println!(
+        "pelvis flips  {}   (frames whose heading turned over {:.0}° since the frame before)",
+        r.pelvis_flips.len(),
+        crate::units::Degrees::from(crate::eval::pelvis_flips::FLIP).0
+    );
+    println!(
         "diversity     {}   (metres: mean pairwise distance of its {} whole 5 s windows)",
         opt(r.diversity, 3, "- (under two 5 s windows)"),
         r.frames / crate::eval::diversity::WINDOW_FRAMES
@@ -248,6 +253,7 @@ fn dance_json(args: &EvalArgs, song: &Path, r: &DanceReport) -> serde_json::Valu
             "pelvis": r.pelvis_lock.map(lock_json),
         },
         "pfc": r.pfc,
+        "pelvis_flips": r.pelvis_flips,
         "diversity_m": r.diversity,
         "plausibility": r.plausibility.map(|p| json!({
             "frames": p.frames,

@@ -4,6 +4,7 @@
 use super::bas::{BeatAlignment, beat_alignment};
 use super::diversity::window_diversity;
 use super::error::EvalError;
+use super::pelvis_flips::{FLIP, pelvis_flips};
 use super::pfc::pfc;
 use super::phase_lock::{PhaseLocking, pelvis_bottoms, phase_locking};
 use super::plausibility::{Plausibility, PoseScorer, summarise};
@@ -26,6 +27,8 @@ pub struct DanceReport {
     pub beats: BeatAlignment,
     /// EDGE's PFC (× 10⁴); `None` under three frames.
     pub pfc: Option<f64>,
+    /// Frames whose heading snapped more than [`FLIP`] from the frame before.
+    pub pelvis_flips: Vec<usize>,
     /// Diversity over the dance's 5 s windows, metres; `None` under two windows.
     pub diversity: Option<f64>,
     /// The pose prior's verdict, where one was given.
@@ -100,6 +103,7 @@ pub fn evaluate(
         pelvis_lock: phase_locking(&pelvis_bottoms(&pos), &beats),
         beats: alignment,
         pfc: pfc(&pos),
+        pelvis_flips: pelvis_flips(&motion.poses, FLIP),
         diversity: window_diversity(&pos),
         plausibility,
     })

@@ -1,7 +1,8 @@
 //! Quality of a dance and of its playback, for `pamd eval` and live mode's monitor.
 //!
 //! One file a metric: [`bas`] (beat alignment and its chance level), [`pfc`] (EDGE's foot
-//! contact), [`diversity`], [`plausibility`] (the pose prior's distances), [`tracking`] (a
+//! contact), [`pelvis_flips`] (one-frame snaps of the body's heading), [`diversity`],
+//! [`plausibility`] (the pose prior's distances), [`tracking`] (a
 //! robot recording against its limits and goals), [`robot_beats`] (BAS of what the robot
 //! did), [`phase_lock`] (where in the beat the dance's events fall); [`dance`] runs them all
 //! on one dance.
@@ -12,6 +13,7 @@ pub mod bas;
 pub mod dance;
 pub mod diversity;
 pub mod error;
+pub mod pelvis_flips;
 pub mod pfc;
 pub mod phase_lock;
 pub mod plausibility;

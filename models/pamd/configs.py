@@ -35,6 +35,8 @@ class Config:
     # The root's acceleration error, (m/s²)²: about 1000 from a model trained without it, under
     # 10 after a few hundred steps with it.
     w_root_acc: float = 1e-3
+    # Joint velocities from FK, (m/s)².
+    w_fk_vel: float = 0.1
 
     def dict(self):
         return asdict(self)

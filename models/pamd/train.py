@@ -122,9 +122,13 @@ class Objective(torch.nn.Module):
         pm, gm = m.normaliser.denorm(pred), m.normaliser.denorm(x0)
         pj, gj = frame_positions(pm), frame_positions(gm)
         out["fk"] = F.mse_loss(pj, gj)
+        # Joint velocities in m/s against the truth's: a one-frame flip of the root's
+        # orientation swings the feet by a metre, which the terms above barely see.
+        out["fk_vel"] = F.mse_loss((pj[:, 1:] - pj[:, :-1]) * 30.0, (gj[:, 1:] - gj[:, :-1]) * 30.0)
         # Min-max normalisation spreads root x, y over about 7 m, so the other terms leave
-        # centimetre jitter in the root; this term holds its acceleration to the truth's.
-        out["root_acc"] = F.mse_loss(root_acceleration(pm), root_acceleration(gm))
+        # centimetre jitter in them; this term holds their acceleration to the truth's. Height
+        # is left out: held to the truth the same way, the pelvis's bounce shrank (model card).
+        out["root_acc"] = F.mse_loss(root_acceleration(pm)[..., :2], root_acceleration(gm)[..., :2])
         foot_v = pj[:, 1:, FEET] - pj[:, :-1, FEET]
         static = (pm[:, :-1, :4] > 0.95).float()[..., None]
         out["foot"] = (foot_v * static).pow(2).mean()
@@ -140,7 +144,7 @@ class Objective(torch.nn.Module):
         out["refine"] = F.mse_loss(ref, x0) + F.mse_loss(rj, gj) + 10 * (rv * rstatic).pow(2).mean()
         total = (cfg.w_recon * out["recon"] + cfg.w_vel * out["vel"] + cfg.w_fk * out["fk"]
                  + cfg.w_foot * out["foot"] + cfg.w_ndf * out["ndf"] + cfg.w_refine * out["refine"]
-                 + cfg.w_root_acc * out["root_acc"])
+                 + cfg.w_root_acc * out["root_acc"] + cfg.w_fk_vel * out["fk_vel"])
         return total, out
 
 

@@ -5,6 +5,7 @@
 
 use pamd::audio::groove::Groove;
 use pamd::audio::wav::{WavFormat, write_wav};
+use std::path::Path;
 use std::process::Command;
 
 const PAMD: &str = env!("CARGO_BIN_EXE_pamd");
@@ -23,6 +24,20 @@ fn shipped_model() -> bool {
     );
     eprintln!("skipping: needs the shipped model at {}", model.display());
     false
+}
+
+/// The stderr of `pamd live --robot op3 --sim ARGS --input SONG`, which must fail.
+fn refused(args: &[&str], song: &Path) -> String {
+    let out = Command::new(PAMD)
+        .args(["live", "--robot", "op3", "--sim"])
+        .args(args)
+        .arg("--input")
+        .arg(song)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "pamd live {args:?} ran: {err}");
+    err
 }
 
 #[test]
@@ -76,46 +91,16 @@ fn live_mode_dances_a_file_played_as_live() {
     let began = meta["music_at_dance_start_s"].as_f64().unwrap();
     assert!((2.0..8.0).contains(&began), "{meta}");
     // Delay mode cannot keep a delay shorter than a window's look-ahead and the features'.
-    let short = Command::new(PAMD)
-        .args([
-            "live", "--robot", "op3", "--sim", "--mode", "delay", "--delay", "3", "--input",
-        ])
-        .arg(&song)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&short.stderr);
-    assert!(
-        !short.status.success() && err.contains("--delay must be at least 4.37 s"),
-        "{err}"
-    );
+    let err = refused(&["--mode", "delay", "--delay", "3"], &song);
+    assert!(err.contains("--delay must be at least 4.37 s"), "{err}");
     // A step count the model's schedule does not have is refused before the music starts.
-    let steps = Command::new(PAMD)
-        .args(["live", "--robot", "op3", "--sim", "--steps", "0", "--input"])
-        .arg(&song)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&steps.stderr);
+    let err = refused(&["--steps", "0"], &song);
     assert!(
-        !steps.status.success() && err.contains("--steps 0") && err.contains("sampling steps"),
+        err.contains("--steps 0") && err.contains("sampling steps"),
         "{err}"
     );
-    let guidance = Command::new(PAMD)
-        .args([
-            "live",
-            "--robot",
-            "op3",
-            "--sim",
-            "--guidance=-2",
-            "--input",
-        ])
-        .arg(&song)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&guidance.stderr);
-    assert!(
-        !guidance.status.success() && err.contains("guidance weight -2"),
-        "{err}"
-    );
+    let err = refused(&["--guidance=-2"], &song);
+    assert!(err.contains("guidance weight -2"), "{err}");
 }
 
 #[test]

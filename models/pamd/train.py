@@ -97,7 +97,7 @@ class Models(torch.nn.Module):
         return 2 * (f - self.f_lo) / self.f_span - 1
 
 
-def root_acceleration(frames: torch.Tensor, fps: float = 30.0) -> torch.Tensor:
+def root_acceleration(frames: torch.Tensor, fps: float = data.FPS) -> torch.Tensor:
     """Second difference of the root translation of metric frames (B, N, 151), in m/s²."""
     r = frames[..., 4:7]
     return (r[:, 2:] - 2 * r[:, 1:-1] + r[:, :-2]) * fps ** 2
@@ -124,14 +124,14 @@ class Objective(torch.nn.Module):
         out["fk"] = F.mse_loss(pj, gj)
         # Joint velocities in m/s against the truth's: a one-frame flip of the root's
         # orientation swings the feet by a metre, which the terms above barely see.
-        out["fk_vel"] = F.mse_loss((pj[:, 1:] - pj[:, :-1]) * 30.0, (gj[:, 1:] - gj[:, :-1]) * 30.0)
+        pv, gv = pj[:, 1:] - pj[:, :-1], gj[:, 1:] - gj[:, :-1]
+        out["fk_vel"] = F.mse_loss(pv * data.FPS, gv * data.FPS)
         # Min-max normalisation spreads root x, y over about 7 m, so the other terms leave
         # centimetre jitter in them; this term holds their acceleration to the truth's. Height
         # is left out: held to the truth the same way, the pelvis's bounce shrank (model card).
         out["root_acc"] = F.mse_loss(root_acceleration(pm)[..., :2], root_acceleration(gm)[..., :2])
-        foot_v = pj[:, 1:, FEET] - pj[:, :-1, FEET]
         static = (pm[:, :-1, :4] > 0.95).float()[..., None]
-        out["foot"] = (foot_v * static).pow(2).mean()
+        out["foot"] = (pv[:, :, FEET] * static).pow(2).mean()
         q = frame_quats(pm[:, ::5])
         out["ndf"] = m.ndf(q.reshape(-1, 23, 4)).mean()
         # MRFC learns to correct the decoder's output: its input is detached so its loss

@@ -1,6 +1,6 @@
 """Model and training sizes. `small` runs in real time on one core; `paper` is EDGE/PAMD's size."""
 
-from dataclasses import dataclass, asdict
+from dataclasses import dataclass, asdict, fields, replace
 
 
 @dataclass
@@ -37,9 +37,31 @@ class Config:
     w_root_acc: float = 1e-3
     # Joint velocities from FK, (m/s)².
     w_fk_vel: float = 0.1
+    # PMG: the denoiser attends to a standing-pose token beside the music and timestep tokens.
+    pose_token: bool = True
 
     def dict(self):
         return asdict(self)
+
+    def overridden(self, pairs: "dict[str, str]") -> "Config":
+        """This config with fields set from strings (`--set w_ndf=0`), each parsed as its field's
+        type; an unknown field or a value that does not parse raises ValueError naming it."""
+        types = {f.name: f.type for f in fields(self) if f.name != "name"}
+        values = {}
+        for key, text in pairs.items():
+            if key not in types:
+                raise ValueError(f"--set {key}: no such config field (fields: {', '.join(sorted(types))})")
+            kind = types[key]
+            if kind is bool:
+                if text.lower() not in ("true", "false"):
+                    raise ValueError(f"--set {key}={text}: expected true or false")
+                values[key] = text.lower() == "true"
+                continue
+            try:
+                values[key] = kind(text)
+            except ValueError:
+                raise ValueError(f"--set {key}={text}: expected {kind.__name__}") from None
+        return replace(self, **values)
 
 
 CONFIGS = {

@@ -90,7 +90,7 @@ def main():
     cfg = CONFIGS[a.config]
     torch.set_num_threads(1)
     ckpt = CKPT / f"{cfg.name}_best.pt"
-    m, state = load(cfg, ckpt if ckpt.exists() else CKPT / f"{cfg.name}.pt")
+    m, state, cfg = load(cfg, ckpt if ckpt.exists() else CKPT / f"{cfg.name}.pt")
     d = data.load_arrays()
     rng = np.random.default_rng(0)
     idx = np.sort(rng.choice(len(d["test_x"]), min(a.windows, len(d["test_x"])), replace=False))

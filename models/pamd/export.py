@@ -30,12 +30,22 @@ class MusicGraph(nn.Module):
         return self.m.denoiser.memory_kv(self.m.music(self.m.norm_features(features)))
 
 
+def keep_input(x_t, standing, denoiser):
+    """`x_t`, made to depend on `standing` by a zero term when the denoiser has no standing-pose
+    token (the PMG ablation): the exporter drops unused inputs, and the runtime feeds every
+    step graph the same ones."""
+    if denoiser.pose_token:
+        return x_t
+    return x_t + 0.0 * standing[:, None, :]
+
+
 class StepGraph(nn.Module):
     def __init__(self, m):
         super().__init__()
         self.m = m
 
     def forward(self, x_t, t, memory, standing, guidance):
+        x_t = keep_input(x_t, standing, self.m.denoiser)
         return self.m.denoiser.guided_kv(x_t, t, memory, standing, guidance)
 
 
@@ -47,6 +57,7 @@ class CondStepGraph(nn.Module):
         self.m = m
 
     def forward(self, x_t, t, memory, standing):
+        x_t = keep_input(x_t, standing, self.m.denoiser)
         return self.m.denoiser.forward_kv(x_t, t, memory, standing)
 
 
@@ -69,14 +80,17 @@ class PriorGraph(nn.Module):
 
 
 def load(cfg, ckpt: Path):
+    """The checkpoint's models (the weights' average where it has one), its training state, and
+    `cfg` with the run's `--set` overrides applied (an ablation's `pose_token`, say)."""
     ck = torch.load(ckpt, map_location="cpu", weights_only=False)
+    cfg = cfg.overridden(ck["state"].get("overrides", {}))
     # The moving average of the weights where the checkpoint has one (validation used it).
     sd = ck.get("ema") or ck["models"]
     m = Models(cfg, sd["normaliser.lo"].numpy(), (sd["normaliser.lo"] + sd["normaliser.span"]).numpy(),
                sd["f_lo"].numpy(), (sd["f_lo"] + sd["f_span"]).numpy())
     m.load_state_dict(sd)
     m.eval()
-    return m, ck["state"]
+    return m, ck["state"], cfg
 
 
 def example_inputs(cfg, m, height, seed=0):
@@ -272,7 +286,7 @@ def main():
     ckpt = a.ckpt or CKPT / f"{cfg.name}_best.pt"
     if not ckpt.exists():
         ckpt = CKPT / f"{cfg.name}.pt"
-    m, state = load(cfg, ckpt)
+    m, state, cfg = load(cfg, ckpt)
     out = a.out or data.HERE / cfg.name
     export_all(cfg, m, state, out)
     print(f"exported {ckpt} (step {state['step']}) to {out}")

@@ -128,6 +128,7 @@ class Denoiser(nn.Module):
         super().__init__()
         d = cfg.d_model
         self.d = d
+        self.pose_token = cfg.pose_token
         self.inp = nn.Linear(FRAME, d)
         self.register_buffer("pe", sinusoid(WINDOW, d), persistent=False)
         self.time = nn.Sequential(nn.Linear(d, 4 * d), nn.SiLU(), nn.Linear(4 * d, d))
@@ -155,7 +156,9 @@ class Denoiser(nn.Module):
         standing-pose tokens are projected here and attended after them."""
         b = x.shape[0]
         temb = self.time(timestep_embedding(t, self.d))
-        extra = torch.cat([self.time_tokens(temb).reshape(b, 2, self.d), self.stand(standing)[:, None]], dim=1)
+        extra = self.time_tokens(temb).reshape(b, 2, self.d)
+        if self.pose_token:
+            extra = torch.cat([extra, self.stand(standing)[:, None]], dim=1)
         h = self.inp(x) + self.pe
         for i, blk in enumerate(self.blocks):
             k, v = memory_kv[..., 2 * i * self.d:(2 * i + 1) * self.d], memory_kv[..., (2 * i + 1) * self.d:(2 * i + 2) * self.d]

@@ -116,7 +116,7 @@ def main():
     ckpt = a.ckpt or CKPT / f"{cfg.name}_best.pt"
     if not ckpt.exists():
         ckpt = CKPT / f"{cfg.name}.pt"
-    m, state = load(cfg, ckpt)
+    m, state, cfg = load(cfg, ckpt)
     d = a.dir or data.HERE / cfg.name
     ex = example_inputs(cfg, m, state["height"])
     sessions = {}

@@ -201,8 +201,16 @@ def main():
     ap.add_argument("--init", type=Path, default=None,
                     help="start from another run's checkpoint (weights, step, optimiser, average); "
                          "its best loss is forgotten, since this run's objective may differ")
+    ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                    help="override a config field for this run, e.g. w_ndf=0 (no PMC) or "
+                         "pose_token=false (no PMG); recorded in the checkpoint, kept on resume")
     a = ap.parse_args()
-    cfg = CONFIGS[a.config]
+    overrides = {}
+    for item in a.set:
+        key, eq, value = item.partition("=")
+        if not eq:
+            ap.error(f"--set {item}: expected FIELD=VALUE")
+        overrides[key] = value
     torch.set_num_threads(a.threads)
     ddp = "LOCAL_RANK" in os.environ
     rank = 0
@@ -211,7 +219,17 @@ def main():
         rank = torch.distributed.get_rank()
     dev = torch.device(f"cuda:{os.environ.get('LOCAL_RANK', 0)}" if torch.cuda.is_available() else "cpu")
     a.ckpt_dir.mkdir(parents=True, exist_ok=True)
-    latest, best = a.ckpt_dir / f"{cfg.name}.pt", a.ckpt_dir / f"{cfg.name}_best.pt"
+    latest, best = a.ckpt_dir / f"{a.config}.pt", a.ckpt_dir / f"{a.config}_best.pt"
+    start = latest if a.resume and latest.exists() else a.init
+    if a.resume and latest.exists() and a.init is not None:
+        print(f"--init {a.init} ignored: resuming {latest}")
+    ck = torch.load(start, map_location=dev, weights_only=False) if start is not None else None
+    # The starting run's overrides hold unless this command sets the same field again.
+    overrides = {**(ck["state"].get("overrides", {}) if ck else {}), **overrides}
+    try:
+        cfg = CONFIGS[a.config].overridden(overrides)
+    except ValueError as e:
+        ap.error(str(e))
 
     d = data.load_arrays()
     m = Models(cfg, d["x_min"], d["x_max"], d["f_min"], d["f_max"])
@@ -234,11 +252,7 @@ def main():
     ndf_opt = torch.optim.Adam(m.ndf.parameters(), lr=1e-3)
     params = [p for n, p in m.named_parameters() if not n.startswith("ndf.")]
     opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=0.0)
-    start = latest if a.resume and latest.exists() else a.init
-    if a.resume and latest.exists() and a.init is not None:
-        print(f"--init {a.init} ignored: resuming {latest}")
-    if start is not None:
-        ck = torch.load(start, map_location=dev, weights_only=False)
+    if ck is not None:
         m.load_state_dict(ck["models"])
         state = ck["state"]
         if ck["opt"] is not None:
@@ -250,6 +264,9 @@ def main():
             state["init"] = f"{start} at step {state['step']}"
         print(f"resumed {start}: phase {state['phase']} step {state['step']} ndf {state['ndf_step']}")
         resumed_ema = ck.get("ema")
+    state["overrides"] = overrides
+    if overrides:
+        print("config overrides: " + ", ".join(f"{k}={v}" for k, v in overrides.items()))
     gen = torch.Generator().manual_seed(1234 + state["step"] + state["ndf_step"] + rank)
     t_last = time.time()
     t0 = time.time()

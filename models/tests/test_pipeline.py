@@ -63,6 +63,33 @@ def test_tiny_trains_exports_and_matches_onnx(tmp_path):
     tuned = torch.load(ft / "tiny.pt", map_location="cpu", weights_only=False)["state"]
     assert tuned["step"] == 7 and tuned["init"].startswith(str(ckpt))
     assert "val_root_acc" in tuned["log"][-1] and tuned["best"] == tuned["log"][-1]["val_total"]
+    # An ablation without the standing-pose token (PMG): the override is recorded, kept on
+    # resume, and the exported step graph still takes `standing`, which no longer matters.
+    abl = tmp_path / "no_pmg"
+    subprocess.run([py, "-m", "pamd.train", "--config", "tiny", "--ckpt-dir", str(abl),
+                    "--set", "pose_token=false", "--set", "w_ndf=0"], cwd=HERE, env=env, check=True)
+    subprocess.run([py, "-m", "pamd.train", "--config", "tiny", "--ckpt-dir", str(abl), "--resume",
+                    "--max-steps", "4"], cwd=HERE, env=env, check=True)
+    abl_state = torch.load(abl / "tiny.pt", map_location="cpu", weights_only=False)["state"]
+    assert abl_state["step"] == 4 and abl_state["overrides"] == {"pose_token": "false", "w_ndf": "0"}
+    bad = subprocess.run([py, "-m", "pamd.train", "--config", "tiny", "--ckpt-dir", str(tmp_path / "bad"),
+                          "--set", "pose_tokens=false"], cwd=HERE, env=env, capture_output=True, text=True)
+    assert bad.returncode != 0 and "pose_tokens: no such config field" in bad.stderr
+    abl_out = tmp_path / "no_pmg_export"
+    subprocess.run([py, "-m", "pamd.export", "--config", "tiny", "--ckpt", str(abl / "tiny.pt"), "--out",
+                    str(abl_out)], cwd=HERE, env=env, check=True)
+    import onnxruntime as ort
+    for graph in ["denoiser_step", "denoiser_step_cond"]:
+        step = ort.InferenceSession(str(abl_out / f"{graph}.onnx"))
+        assert "standing" in [i.name for i in step.get_inputs()]
+    from pamd.configs import CONFIGS
+    from pamd.export import example_inputs, load
+    m, st, cfg = load(CONFIGS["tiny"], abl / "tiny.pt")
+    assert cfg.pose_token is False and cfg.w_ndf == 0
+    ex = {k: v.numpy() for k, v in example_inputs(cfg, m, st["height"]).items()}
+    feed = {i.name: ex[i.name] for i in step.get_inputs()}
+    moved = dict(feed, standing=feed["standing"] + 1.0)
+    assert np.array_equal(step.run(None, feed)[0], step.run(None, moved)[0])
     out = tmp_path / "export"
     subprocess.run([py, "-m", "pamd.export", "--config", "tiny", "--out", str(out)], cwd=HERE,
                    env=env, check=True)

@@ -29,7 +29,7 @@ def main():
     cfg = CONFIGS[a.config]
     d = a.dir or data.HERE / cfg.name
     ckpt = CKPT / f"{cfg.name}_best.pt"
-    m, state = load(cfg, ckpt if ckpt.exists() else CKPT / f"{cfg.name}.pt")
+    m, state, cfg = load(cfg, ckpt if ckpt.exists() else CKPT / f"{cfg.name}.pt")
     ex = example_inputs(cfg, m, state["height"])
     qdir = d / "int8"
     qdir.mkdir(exist_ok=True)

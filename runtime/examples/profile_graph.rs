@@ -1,7 +1,8 @@
 //! Where a denoising step's time goes under tract: every node of the optimised denoiser
-//! timed over repeated runs, summed by operator kind and listed by node.
+//! timed over repeated runs, summed by operator kind and listed by node. `cond` profiles the
+//! conditioned pass alone (guidance 1, the default), `guided` the batch-of-two step.
 //!
-//!     cargo run --release -p pamd --example profile_graph -- [MODEL_DIR] [RUNS]
+//!     cargo run --release -p pamd --example profile_graph -- [MODEL_DIR] [RUNS] [guided|cond]
 
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -13,15 +14,25 @@ fn main() -> TractResult<()> {
     let mut args = std::env::args().skip(1);
     let dir = PathBuf::from(args.next().unwrap_or_else(|| "models/small".into()));
     let runs: usize = args.next().map_or(Ok(50), |s| s.parse())?;
-    let manifest = pamd::model::Manifest::load(&dir)?;
-    let shapes: Vec<(String, Vec<usize>)> = manifest
-        .graphs
-        .denoiser_step
+    let (file, spec) = {
+        let manifest = pamd::model::Manifest::load(&dir)?;
+        match args.next().as_deref() {
+            None | Some("guided") => ("denoiser_step.onnx", manifest.graphs.denoiser_step),
+            Some("cond") => (
+                "denoiser_step_cond.onnx",
+                manifest.graphs.denoiser_step_cond.ok_or_else(|| {
+                    anyhow::anyhow!("{} has no denoiser_step_cond", dir.display())
+                })?,
+            ),
+            Some(other) => anyhow::bail!("graph {other:?}: expected guided or cond"),
+        }
+    };
+    let shapes: Vec<(String, Vec<usize>)> = spec
         .inputs
         .iter()
         .map(|spec| (spec.name.clone(), spec.concrete(1)))
         .collect();
-    let mut model = tract_onnx::onnx().model_for_path(dir.join("denoiser_step.onnx"))?;
+    let mut model = tract_onnx::onnx().model_for_path(dir.join(file))?;
     for (i, (_, shape)) in shapes.iter().enumerate() {
         model.set_input_fact(i, f32::fact(shape).into())?;
     }

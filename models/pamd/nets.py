@@ -40,9 +40,10 @@ LOGIT_CAP = 60.0
 class Attention(nn.Module):
     """Multi-head attention of x over mem.
 
-    `export_form` (set by the exporter) writes softmax(s) v as (exp(s) [v | 1]) split into
-    numerator and denominator: the same value wherever |s| <= LOGIT_CAP, one matrix product
-    instead of a per-row max, sum and scale, which tract runs row by row and slowly.
+    `export_form` (set by the exporter) writes softmax(s) v as (exp(s) v) / sum(exp(s)): the
+    same value wherever |s| <= LOGIT_CAP, without the per-row max and scale that tract runs row
+    by row and slowly. (The sum as a column of ones beside v, one product, was slower: tract
+    splits that product in two and packs exp(s) for each.)
     """
 
     export_form = False
@@ -65,8 +66,7 @@ class Attention(nn.Module):
         s = q @ k.transpose(-1, -2) * (1.0 / math.sqrt(self.dk))
         if self.export_form:
             e = torch.exp(torch.clamp(s, -LOGIT_CAP, LOGIT_CAP))
-            ev = e @ torch.cat([v, torch.ones_like(v[..., :1])], dim=-1)
-            out = ev[..., : self.dk] / ev[..., self.dk :]
+            out = (e @ v) / e.sum(-1, keepdim=True)
         else:
             out = torch.softmax(s, dim=-1) @ v
         return self.o(out.transpose(1, 2).reshape(b, n, d))

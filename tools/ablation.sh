@@ -1,7 +1,7 @@
 #!/bin/bash
 # The ablation table (PAMD's Table III): the `small` denoiser trained from step 0 with one part
 # removed at a time, all from one shared pose prior and the same seed, then each scored like
-# the shipped model: the six held-out songs at seeds 0 and 5 (`tools/quality_sweep.sh`) and
+# the shipped model: the six held-out songs at seeds 0, 5 and 9 (`tools/quality_sweep.sh`) and
 # the ten MIDI grooves (`tools/groove_quality.py`). "no MRFC" is the full model sampled with
 # `--no-refine`; "no PMC" trains with `--set w_ndf=0`, "no PMG" with `--set pose_token=false`.
 # The objective is the shipped model's (`w_root_acc=0`, `w_fk_vel=0`).
@@ -42,8 +42,11 @@ done
 
 cd "$root"
 for v in "${variants[@]}"; do
-  settings=("--steps 20 --guidance 1" "--steps 20 --guidance 1 --seed 5")
-  [ "$v" = full ] && settings+=("--steps 20 --guidance 1 --no-refine" "--steps 20 --guidance 1 --seed 5 --no-refine")
+  settings=()
+  for seed in 0 5 9; do
+    settings+=("--steps 20 --guidance 1 --seed $seed")
+    [ "$v" = full ] && settings+=("--steps 20 --guidance 1 --seed $seed --no-refine")
+  done
   echo; echo "### $v, step $steps: six held-out songs, first 60 s"
   PAMD_MODEL="$dir/export-$v" tools/quality_sweep.sh "$dir/sweep-$v" "${settings[@]}"
 done

@@ -37,6 +37,9 @@ class Config:
     w_root_acc: float = 1e-3
     # Joint velocities from FK, (m/s)².
     w_fk_vel: float = 0.1
+    # Slowing on the beat (`beat_dip` in train.py, 1 when the motion ignores the beats); not
+    # in EDGE or PAMD, whose data carries a beat the dancers' speed follows more closely.
+    w_beat: float = 0.0
     # PMG: the denoiser attends to a standing-pose token beside the music and timestep tokens.
     pose_token: bool = True
 

@@ -103,6 +103,37 @@ def root_acceleration(frames: torch.Tensor, fps: float = data.FPS) -> torch.Tens
     return (r[:, 2:] - 2 * r[:, 1:-1] + r[:, :-2]) * fps ** 2
 
 
+BEAT_COLUMN = 34  # the beat one-hot of `pamd features`
+# The runtime's kinematic beats are minima of the mean joint speed smoothed by a Gaussian of
+# this width (runtime/src/eval/bas.rs); the beat term smooths the same way.
+SPEED_SIGMA_FRAMES = 5.0
+BEAT_NEIGHBOURHOOD_FRAMES = 7
+
+
+def gaussian_smooth(x: torch.Tensor, sigma: float) -> torch.Tensor:
+    """Gaussian smoothing along the last axis of (B, N), edges repeated as the runtime does."""
+    r = int(4 * sigma)
+    k = torch.exp(-0.5 * (torch.arange(-r, r + 1, dtype=x.dtype, device=x.device) / sigma) ** 2)
+    padded = F.pad(x[:, None], (r, r), mode="replicate")
+    return F.conv1d(padded, (k / k.sum())[None, None])[:, 0]
+
+
+def beat_dip(positions: torch.Tensor, beats: torch.Tensor) -> torch.Tensor:
+    """Smoothed mean joint speed at the music's beats over its mean within ±7 frames, averaged
+    over the beats of a batch: under 1 where the motion slows on the beat, which is what the
+    beat alignment score counts. A ratio, so moving less does not lower it (0.1 mm a frame is
+    added to the denominator).
+
+    positions: (B, N, J, 3) metres; beats: (B, N) one-hot."""
+    step = positions[:, 1:] - positions[:, :-1]
+    speed = torch.sqrt(step.pow(2).sum(-1) + 1e-10).mean(-1)
+    smooth = gaussian_smooth(speed, SPEED_SIGMA_FRAMES)
+    k = BEAT_NEIGHBOURHOOD_FRAMES
+    local = F.avg_pool1d(F.pad(smooth[:, None], (k, k), mode="replicate"), 2 * k + 1, stride=1)[:, 0]
+    b = beats[:, : speed.shape[1]]
+    return (smooth / (local + 1e-4) * b).sum() / b.sum().clamp(min=1.0)
+
+
 class Objective(torch.nn.Module):
     """The denoiser's training loss as a module, so DDP sees its forward pass."""
 
@@ -130,6 +161,7 @@ class Objective(torch.nn.Module):
         # centimetre jitter in them; this term holds their acceleration to the truth's. Height
         # is left out: held to the truth the same way, the pelvis's bounce shrank (model card).
         out["root_acc"] = F.mse_loss(root_acceleration(pm)[..., :2], root_acceleration(gm)[..., :2])
+        out["beat"] = beat_dip(pj, (f[..., BEAT_COLUMN] > 0.5).to(pj.dtype))
         static = (pm[:, :-1, :4] > 0.95).float()[..., None]
         out["foot"] = (pv[:, :, FEET] * static).pow(2).mean()
         q = frame_quats(pm[:, ::5])
@@ -144,7 +176,8 @@ class Objective(torch.nn.Module):
         out["refine"] = F.mse_loss(ref, x0) + F.mse_loss(rj, gj) + 10 * (rv * rstatic).pow(2).mean()
         total = (cfg.w_recon * out["recon"] + cfg.w_vel * out["vel"] + cfg.w_fk * out["fk"]
                  + cfg.w_foot * out["foot"] + cfg.w_ndf * out["ndf"] + cfg.w_refine * out["refine"]
-                 + cfg.w_root_acc * out["root_acc"] + cfg.w_fk_vel * out["fk_vel"])
+                 + cfg.w_root_acc * out["root_acc"] + cfg.w_fk_vel * out["fk_vel"]
+                 + cfg.w_beat * out["beat"])
         return total, out
 
 

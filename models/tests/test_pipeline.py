@@ -113,3 +113,24 @@ def test_root_acceleration_is_the_second_difference_in_metres_per_second_squared
     assert torch.allclose(a[..., 0], torch.full((1, 8), 3.0, dtype=torch.float64))
     assert torch.allclose(a[..., 1:], torch.zeros(1, 8, 2, dtype=torch.float64), atol=1e-9)
 
+
+
+def test_beat_dip_is_under_one_only_where_the_motion_slows_on_the_beat():
+    from pamd.train import beat_dip
+    import torch
+    n, period = 150, 15
+    frame = torch.arange(n, dtype=torch.float64)
+    beats = (frame % period == 0).to(torch.float64)[None]
+    # A point whose speed falls to a minimum at every beat, and the same point half a beat late.
+    def swinging(phase):
+        speed = 1.0 - 0.8 * torch.cos(2 * torch.pi * (frame - phase) / period)
+        x = torch.cumsum(speed, 0) / 30.0
+        return torch.stack([x, torch.zeros(n, dtype=torch.float64), torch.zeros(n, dtype=torch.float64)],
+                           -1)[None, :, None]
+    on, off = beat_dip(swinging(0.0), beats), beat_dip(swinging(period / 2), beats)
+    # The runtime's smoothing (sigma 5 frames) keeps about a tenth of a dip that comes every
+    # 15 frames, so the ratio moves by about that much.
+    assert on < 0.95 and off > 1.05
+    assert abs(beat_dip(10 * swinging(0.0), beats) - on) < 0.005  # moving less does not pay
+    steady = torch.stack([frame / 30.0, 0 * frame, 0 * frame], -1)[None, :, None]
+    assert torch.isclose(beat_dip(steady, beats), torch.tensor(1.0, dtype=torch.float64), atol=0.005)

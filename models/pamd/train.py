@@ -121,8 +121,9 @@ def gaussian_smooth(x: torch.Tensor, sigma: float) -> torch.Tensor:
 def beat_dip(positions: torch.Tensor, beats: torch.Tensor) -> torch.Tensor:
     """Smoothed mean joint speed at the music's beats over its mean within ±7 frames, averaged
     over the beats of a batch: under 1 where the motion slows on the beat, which is what the
-    beat alignment score counts. A ratio, so moving less does not lower it (0.1 mm a frame is
-    added to the denominator).
+    beat alignment score counts. A ratio, so moving less does not lower it; the floor under
+    the denominator is 1 µm a frame (with 0.1 mm, a run at w_beat = 1 learned to stand still,
+    where the floor made the ratio 0.1).
 
     positions: (B, N, J, 3) metres; beats: (B, N) one-hot."""
     step = positions[:, 1:] - positions[:, :-1]
@@ -131,7 +132,7 @@ def beat_dip(positions: torch.Tensor, beats: torch.Tensor) -> torch.Tensor:
     k = BEAT_NEIGHBOURHOOD_FRAMES
     local = F.avg_pool1d(F.pad(smooth[:, None], (k, k), mode="replicate"), 2 * k + 1, stride=1)[:, 0]
     b = beats[:, : speed.shape[1]]
-    return (smooth / (local + 1e-4) * b).sum() / b.sum().clamp(min=1.0)
+    return (smooth / (local + 1e-6) * b).sum() / b.sum().clamp(min=1.0)
 
 
 class Objective(torch.nn.Module):

@@ -131,6 +131,9 @@ def test_beat_dip_is_under_one_only_where_the_motion_slows_on_the_beat():
     # The runtime's smoothing (sigma 5 frames) keeps about a tenth of a dip that comes every
     # 15 frames, so the ratio moves by about that much.
     assert on < 0.95 and off > 1.05
-    assert abs(beat_dip(10 * swinging(0.0), beats) - on) < 0.005  # moving less does not pay
+    assert abs(beat_dip(10 * swinging(0.0), beats) - on) < 1e-3  # moving less does not pay
     steady = torch.stack([frame / 30.0, 0 * frame, 0 * frame], -1)[None, :, None]
-    assert torch.isclose(beat_dip(steady, beats), torch.tensor(1.0, dtype=torch.float64), atol=0.005)
+    assert torch.isclose(beat_dip(steady, beats), torch.tensor(1.0, dtype=torch.float64), atol=1e-3)
+    # Standing still (a tremor of 0.01 mm) is no cheaper than ignoring the beat.
+    tremor = 1e-5 * torch.randn((1, n, 1, 3), generator=torch.Generator().manual_seed(0), dtype=torch.float64)
+    assert beat_dip(tremor, beats) > 0.9

@@ -28,7 +28,8 @@
 //!   song's beats on the music's clock (in delay mode less the designed delay, so it is
 //!   scored as if the loudspeaker were delayed with it). "gen" scores the human dance the
 //!   pipeline generated (before retargeting) on the music's own clock. Offline is
-//!   `pamd generate`'s dance of the same excerpt (same seed), scored the same ways.
+//!   `pamd generate`'s dance of the same excerpt (same seed, beat sync on as by default),
+//!   scored the same ways.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -50,6 +51,7 @@ use pamd::features::{BEAT, Extractor, FRAME_RATE, FeatureRow, ONSET, SAMPLE_RATE
 use pamd::live::hops::HopBuffer;
 use pamd::live::{GenerateError, LiveConfig, LiveMode, PlausibilityMonitor, WindowGenerator};
 use pamd::model::{Generation, Manifest, Threads};
+use pamd::motion::beat_sync::{BeatSync, feature_beats};
 use pamd::motion::{Fps, Metadata, Motion, Pose};
 use pamd::playback::realtime::{LOOP_PRIORITY, RealTime};
 use pamd::playback::{Hooks, PlayConfig, PlayReport, Player, SimWallClock, Target, Targets};
@@ -392,8 +394,12 @@ fn offline(dir: &Path, song: &Song) -> Result<Offline, String> {
             Metadata::default(),
         )
         .map_err(|e| e.to_string())?;
+    // Retimed onto the tracked beats as `pamd generate` does by default (live mode does the
+    // same hop by hop).
+    let beats = feature_beats(&features.rows[..music.frames.min(features.rows.len())]);
+    let motion = BeatSync::default().apply_motion(&dance.motion, &beats).0;
     let report = evaluate(
-        &dance.motion,
+        &motion,
         Path::new(&song.name),
         &song.beats,
         song.frames,
@@ -403,7 +409,7 @@ fn offline(dir: &Path, song: &Song) -> Result<Offline, String> {
     // The offline dance retargeted onto the OP3 and scored on the robot's own body points,
     // as the live recording is (without the servos' lag).
     let robot = pamd::robot::load("op3").map_err(|e| e.to_string())?;
-    let trajectory = Retargeter::new(&robot, Options::default()).motion(&dance.motion);
+    let trajectory = Retargeter::new(&robot, Options::default()).motion(&motion);
     let pts = robot_points(&robot, &trajectory);
     let beats: Vec<usize> = song
         .beats

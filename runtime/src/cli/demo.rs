@@ -190,6 +190,9 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         report.wake_late_us.max,
         report.late_ticks - held_after_first
     );
+    if let Some(line) = crate::live::status::sync_summary(&stats) {
+        println!("beat sync       {}", line.trim_start_matches("beat sync: "));
+    }
     if let Some(t) = threshold {
         println!(
             "plausibility    {} of {} generated frames past the pose prior's {:.3} rad",

@@ -12,6 +12,7 @@ use crate::audio::load_mono;
 use crate::features::{self, Extractor};
 use crate::model::{Generation, Manifest, Threads, default_dir};
 use crate::motion::Metadata;
+use crate::motion::beat_sync::{BeatSync, feature_beats};
 use crate::sampler::{Generator, SeededNoise, ddim_eta, guidance_weight, prepare_music};
 
 /// `pamd generate` arguments.
@@ -46,6 +47,9 @@ pub struct GenerateArgs {
     /// Skip the foot-contact refiner.
     #[arg(long)]
     no_refine: bool,
+    /// Keep the model's timing: do not move the dance's speed minima onto the beats.
+    #[arg(long)]
+    no_beat_sync: bool,
 }
 
 /// Runs `pamd generate`.
@@ -129,15 +133,29 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         )
         .context("generating the dance")?;
     bar.finish_and_clear();
-    crate::motion::io::save(&args.output, &dance.motion)
+    let motion = if args.no_beat_sync {
+        dance.motion
+    } else {
+        let start = Instant::now();
+        let beats = feature_beats(&feats.rows[..frames.min(feats.rows.len())]);
+        let (synced, s) = BeatSync::default().apply_motion(&dance.motion, &beats);
+        eprintln!(
+            "beat sync: {} of {} beats met by a speed minimum ({:.3} s)",
+            s.matched,
+            s.beats,
+            start.elapsed().as_secs_f64()
+        );
+        synced
+    };
+    crate::motion::io::save(&args.output, &motion)
         .with_context(|| format!("writing {}", args.output.display()))?;
     let t = dance.times;
     let compute = features_time + t.encoder + t.steps + t.refiner + t.assemble;
-    let seconds = dance.motion.len() as f64 / dance.motion.fps.get();
+    let seconds = motion.len() as f64 / motion.fps.get();
     eprintln!(
         "wrote {} ({} frames, {seconds:.1} s): features {:.2} s, model load {:.2} s, encoder {:.2} s, {} steps {:.2} s, refiner {:.2} s; {:.1}x real time",
         args.output.display(),
-        dance.motion.len(),
+        motion.len(),
         features_time.as_secs_f64(),
         load_time.as_secs_f64(),
         t.encoder.as_secs_f64(),

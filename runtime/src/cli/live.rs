@@ -8,6 +8,7 @@ use crate::audio::live::LiveAudio;
 use crate::audio::source::AudioSource;
 use crate::eval::plausibility::{PoseScorer, threshold_of};
 use crate::live::{LiveConfig, LiveMode, PlausibilityMode, PlausibilityMonitor, WindowGenerator};
+use crate::motion::beat_sync::BeatSync;
 use crate::playback::{EndReason, Hooks, PlayConfig, PlayReport, Player, Recording};
 use crate::retarget::LegMode;
 use crate::units::Radians;
@@ -51,6 +52,9 @@ pub struct LiveArgs {
     /// Leg mode of the retargeting.
     #[arg(long, value_enum, default_value_t = LegMode::Stance)]
     legs: LegMode,
+    /// Keep the model's timing: do not move each hop's speed minima onto the beats.
+    #[arg(long)]
+    no_beat_sync: bool,
     /// Model directory (its manifest.toml); default: the shipped model.
     #[arg(long, env = "PAMD_MODEL")]
     model: Option<PathBuf>,
@@ -180,6 +184,7 @@ pub fn run_with(
         mode: args.mode,
         delay_s: args.delay,
         legs: args.legs,
+        beat_sync: (!args.no_beat_sync).then(BeatSync::default),
         ..LiveConfig::default()
     };
     let stop = Arc::new(AtomicBool::new(false));
@@ -238,6 +243,9 @@ pub fn run_with(
         report.wake_late_us.p99,
         report.wake_late_us.max
     );
+    if let Some(line) = crate::live::status::sync_summary(&stats) {
+        eprintln!("{line}");
+    }
     if let Some(t) = threshold
         && let Some(line) = crate::live::status::plausibility_summary(&stats, t.0)
     {

@@ -9,6 +9,7 @@ use super::plausibility::PlausibilityMonitor;
 use crate::audio::live::{LiveAudio, LiveEvent};
 use crate::features::StreamingExtractor;
 use crate::features::{FRAME_RATE, FeatureRow};
+use crate::motion::beat_sync::{BeatSync, feature_beats};
 use crate::motion::{Pose, fk};
 use crate::retarget::human::HumanFrame;
 use crate::retarget::stance::StanceReference;
@@ -47,6 +48,9 @@ pub struct LiveConfig {
     pub lead_s: f64,
     /// Leg mode of the retargeting.
     pub legs: LegMode,
+    /// Retime each hop so its speed minima meet the window's beats; `None` keeps the model's
+    /// timing.
+    pub beat_sync: Option<BeatSync>,
 }
 
 impl LiveConfig {
@@ -67,6 +71,7 @@ impl Default for LiveConfig {
             delay_s: 5.0,
             lead_s: 0.8,
             legs: LegMode::Stance,
+            beat_sync: Some(BeatSync::default()),
         }
     }
 }
@@ -94,6 +99,10 @@ pub struct LiveStats {
     pub implausible_frames: AtomicU64,
     /// Of those, frames pulled toward the last plausible pose.
     pub pulled_frames: AtomicU64,
+    /// Beats in the hops beat sync retimed.
+    pub sync_beats: AtomicU64,
+    /// Of those, beats a speed minimum was moved onto (or already on).
+    pub synced_beats: AtomicU64,
 }
 
 impl LiveStats {
@@ -377,6 +386,17 @@ impl Generation {
                         return;
                     }
                 }
+            }
+            if let Some(sync) = &self.config.beat_sync {
+                let (timed, s) = sync.apply(&poses[from..], &feature_beats(&features[from..]));
+                poses[from..].copy_from_slice(&timed);
+                let stats = &self.stats;
+                stats
+                    .sync_beats
+                    .fetch_add(s.beats as u64, Ordering::Relaxed);
+                stats
+                    .synced_beats
+                    .fetch_add(s.matched as u64, Ordering::Relaxed);
             }
             let fresh: Vec<HumanFrame> = poses[from..]
                 .iter()

@@ -32,8 +32,17 @@ pub fn line(stats: &LiveStats, progress: &LoopProgress, mode: LiveMode, delay_s:
             stats.pulled_frames.load(Ordering::Relaxed)
         )
     };
+    let sync_beats = stats.sync_beats.load(Ordering::Relaxed);
+    let sync = if sync_beats == 0 {
+        String::new()
+    } else {
+        format!(
+            " | synced {}/{sync_beats}",
+            stats.synced_beats.load(Ordering::Relaxed)
+        )
+    };
     format!(
-        "{tempo} | beats {} (conf {conf:.2}) | {latency} | {headroom} | windows {} ({:.0} ms) | jitter {} µs (max {:.1} ms) | held {}{plausibility}",
+        "{tempo} | beats {} (conf {conf:.2}) | {latency} | {headroom} | windows {} ({:.0} ms) | jitter {} µs (max {:.1} ms) | held {}{sync}{plausibility}",
         stats.beats.load(Ordering::Relaxed),
         stats.windows.load(Ordering::Relaxed),
         stats.last_generation_us.load(Ordering::Relaxed) as f64 / 1000.0,
@@ -51,6 +60,17 @@ pub fn plausibility_summary(stats: &LiveStats, threshold_rad: f32) -> Option<Str
             "plausibility: {} of {scored} generated frames past the pose prior's {threshold_rad:.3} rad ({} pulled toward the last plausible pose)",
             stats.implausible_frames.load(Ordering::Relaxed),
             stats.pulled_frames.load(Ordering::Relaxed)
+        )
+    })
+}
+
+/// Beat sync's totals for the closing summary; `None` when it was off or met no beats.
+pub fn sync_summary(stats: &LiveStats) -> Option<String> {
+    let beats = stats.sync_beats.load(Ordering::Relaxed);
+    (beats > 0).then(|| {
+        format!(
+            "beat sync: {} of {beats} beats met by a speed minimum of the dance",
+            stats.synced_beats.load(Ordering::Relaxed)
         )
     })
 }

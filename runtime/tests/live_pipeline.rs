@@ -14,9 +14,10 @@ use pamd::features::{FeatureRow, ONSET};
 use pamd::live::hops::HopBuffer;
 use pamd::live::{GenerateError, LiveConfig, LiveMode, WindowGenerator};
 use pamd::motion::Pose;
+use pamd::motion::beat_sync::BeatSync;
 use pamd::playback::{EndReason, Hooks, PlayConfig, Player, Recording, SimWallClock};
 use pamd::robot::Robot;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
@@ -73,7 +74,9 @@ impl WindowGenerator for OnsetArm {
     }
 }
 
-fn run(mode: LiveMode) {
+/// Live mode on the groove; `beat_sync` retimes each hop (the music-clock check assumes the
+/// generator's own timing, so it runs only without it).
+fn run(mode: LiveMode, beat_sync: Option<BeatSync>) {
     let groove = Groove {
         bpm: 120.0,
         bars: 6,
@@ -85,6 +88,7 @@ fn run(mode: LiveMode) {
     let log = Arc::new(Mutex::new(Vec::new()));
     let config = LiveConfig {
         mode,
+        beat_sync,
         ..LiveConfig::default()
     };
     let mut pipeline = pamd::live::start(
@@ -128,13 +132,9 @@ fn run(mode: LiveMode) {
     let tempo = pipeline.stats.tempo().expect("a tempo");
     assert!((tempo - 120.0).abs() < 3.0, "{mode:?}: tracked {tempo} BPM");
 
-    // Every window after the first was given the previous window's second half.
     let log = log.lock().unwrap();
     assert!(log.len() >= 4, "{} windows for 12 s", log.len());
     assert!(log[0].0.is_empty());
-    for w in log.windows(2) {
-        assert_eq!(w[1].0, w[0].1[75..].to_vec(), "{mode:?}: overlap inpainted");
-    }
     // The left shoulder moved with the music, inside its limits.
     let j = robot
         .joints
@@ -152,26 +152,65 @@ fn run(mode: LiveMode) {
         spread > 50.0,
         "{mode:?}: the arm hardly moved ({spread} ticks)"
     );
-    let music_s = groove.duration_s();
-    check_music_clock(&robot, &recording, mode, &pipeline.targets, music_s);
+    if beat_sync.is_none() {
+        check_music_clock(
+            &robot,
+            &recording,
+            mode,
+            &pipeline.targets,
+            groove.duration_s(),
+        );
+    }
+    let stats = Arc::clone(&pipeline.stats);
     let windows = log.len();
-    drop(log);
     let dance = pipeline.join();
     assert_eq!(
         dance.len(),
         150 + 75 * (windows - 1),
         "every delivered frame, in order"
     );
+    // Every window after the first was given the frames played for its first half.
+    for (k, (keep, _)) in log.iter().enumerate().skip(1) {
+        assert_eq!(
+            keep[..],
+            dance[75 * k..75 * k + 75],
+            "{mode:?}: overlap inpainted"
+        );
+    }
+    let (beats, synced) = (
+        stats.sync_beats.load(Ordering::Relaxed),
+        stats.synced_beats.load(Ordering::Relaxed),
+    );
+    if beat_sync.is_some() {
+        // 120 BPM; the windows carry the tracked beats of the music heard by then, and the
+        // arm rises with the groove's onsets.
+        assert!(
+            beats >= 10 && synced > 0 && synced <= beats,
+            "{synced} of {beats} beats synced"
+        );
+        let mut raw: Vec<Pose> = log[0].1.clone();
+        for (_, window) in log.iter().skip(1) {
+            raw.extend_from_slice(&window[75..]);
+        }
+        assert!(dance != raw, "beat sync matched beats but retimed nothing");
+    } else {
+        assert_eq!(beats, 0);
+    }
 }
 
 #[test]
 fn lookahead_mode_dances_to_a_groove() {
-    run(LiveMode::Lookahead);
+    run(LiveMode::Lookahead, None);
 }
 
 #[test]
 fn delay_mode_dances_to_a_groove() {
-    run(LiveMode::Delay);
+    run(LiveMode::Delay, None);
+}
+
+#[test]
+fn beat_sync_retimes_the_hops_and_inpaints_what_was_played() {
+    run(LiveMode::Lookahead, Some(BeatSync::default()));
 }
 
 /// The right arm rises on the music's clock: each rise the robot made in the dance comes

@@ -51,6 +51,10 @@ class Attention(nn.Module):
     def __init__(self, d: int, heads: int):
         super().__init__()
         self.h, self.dk = heads, d // heads
+        # Subtract each row's max before exp in the export form too: for the music encoder,
+        # which runs once a window and sees whatever features a song has (its logits passed
+        # LOGIT_CAP on features five times the training range).
+        self.row_max = False
         self.q, self.k, self.v, self.o = (nn.Linear(d, d) for _ in range(4))
 
     def forward(self, x, mem):
@@ -64,7 +68,10 @@ class Attention(nn.Module):
         k = keys.reshape(b, m, self.h, self.dk).transpose(1, 2)
         v = values.reshape(b, m, self.h, self.dk).transpose(1, 2)
         s = q @ k.transpose(-1, -2) * (1.0 / math.sqrt(self.dk))
-        if self.export_form:
+        if self.export_form and self.row_max:
+            e = torch.exp(s - s.amax(-1, keepdim=True))
+            out = (e @ v) / e.sum(-1, keepdim=True)
+        elif self.export_form:
             e = torch.exp(torch.clamp(s, -LOGIT_CAP, LOGIT_CAP))
             out = (e @ v) / e.sum(-1, keepdim=True)
         else:
@@ -109,6 +116,9 @@ class MusicEncoder(nn.Module):
         self.register_buffer("pe", sinusoid(WINDOW, d), persistent=False)
         self.blocks = nn.ModuleList(Block(d, cfg.heads, cfg.ff, cross=False) for _ in range(cfg.music_layers))
         self.norm = nn.LayerNorm(d)
+        for a in self.modules():
+            if isinstance(a, Attention):
+                a.row_max = True
 
     def forward(self, f):
         x = self.inp(f) + self.pe

@@ -50,6 +50,12 @@ pub struct GenerateArgs {
     /// Keep the model's timing: do not move the dance's speed minima onto the beats.
     #[arg(long)]
     no_beat_sync: bool,
+    /// Beat sync: the fastest local playback rate (its inverse the slowest).
+    #[arg(long, value_name = "RATE", default_value_t = BeatSync::default().max_rate)]
+    beat_sync_rate: f64,
+    /// Beat sync: the farthest a speed minimum moves to meet a beat, frames.
+    #[arg(long, value_name = "FRAMES", default_value_t = BeatSync::default().max_shift_frames)]
+    beat_sync_shift: usize,
 }
 
 /// Runs `pamd generate`.
@@ -65,6 +71,12 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     }
     if let Some(e) = args.eta {
         ddim_eta(e).with_context(|| format!("--eta {e}"))?;
+    }
+    if !(args.beat_sync_rate.is_finite() && args.beat_sync_rate >= 1.0) {
+        bail!(
+            "--beat-sync-rate {}: expected a rate of 1 or more",
+            args.beat_sync_rate
+        );
     }
     if args.threads == 0 {
         bail!("--threads 0: expected at least one thread");
@@ -138,7 +150,11 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     } else {
         let start = Instant::now();
         let beats = feature_beats(&feats.rows[..frames.min(feats.rows.len())]);
-        let (synced, s) = BeatSync::default().apply_motion(&dance.motion, &beats);
+        let sync = BeatSync {
+            max_shift_frames: args.beat_sync_shift,
+            max_rate: args.beat_sync_rate,
+        };
+        let (synced, s) = sync.apply_motion(&dance.motion, &beats);
         eprintln!(
             "beat sync: {} of {} beats met by a speed minimum ({:.3} s)",
             s.matched,

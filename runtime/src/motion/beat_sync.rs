@@ -33,6 +33,9 @@ impl Default for BeatSync {
     }
 }
 
+/// How many earlier pairs the matching looks back over for each pair (besides the start).
+const LOOKBACK: usize = 256;
+
 /// A monotone map from output frames to source frames (fractional), piecewise linear.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TimeMap {
@@ -100,7 +103,10 @@ impl BeatSync {
         for i in 1..nodes.len() {
             let (b, k) = nodes[i];
             let gain = usize::from(i + 1 < nodes.len());
-            for j in 0..i {
+            // The start and the last LOOKBACK nodes: a chain skips that many only where no
+            // node between is reachable, and an hour-long song stays linear in its beats.
+            let near = i.saturating_sub(LOOKBACK).max(1);
+            for j in std::iter::once(0).chain(near..i) {
                 let (Some((n, s)), (bj, kj)) = (best[j], nodes[j]) else {
                     continue;
                 };

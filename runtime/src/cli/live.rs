@@ -72,8 +72,8 @@ pub struct LiveArgs {
     /// Seed of the sampler's noise.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// DDIM steps a window (default: the model's). Fewer steps leave more headroom on a
-    /// slow CPU and cost foot contact quality (models/MODEL_CARD.md).
+    /// DDIM steps a window (default: the model's, 10 for the shipped one). More steps cost
+    /// headroom in proportion; 20 scored no better offline (models/MODEL_CARD.md).
     #[arg(long)]
     steps: Option<usize>,
     /// Classifier-free guidance weight (default: the model's). Weight 1 runs one pass a

@@ -1,10 +1,11 @@
 #!/bin/bash
 # The ablation table (PAMD's Table III): the `small` denoiser trained from step 0 with one part
-# removed at a time, all from one shared pose prior and the same seed, then each scored like
-# the shipped model: the six held-out songs at seeds 0, 5 and 9 (`tools/quality_sweep.sh`) and
-# the ten MIDI grooves (`tools/groove_quality.py`). "no MRFC" is the full model sampled with
-# `--no-refine`; "no PMC" trains with `--set w_ndf=0`, "no PMG" with `--set pose_token=false`.
-# The objective is the shipped model's (`w_root_acc=0`, `w_fk_vel=0`).
+# removed at a time, all from one shared pose prior and the same seed, then each scored at 20
+# steps, w = 1, by its own timing (`--no-beat-sync`): the six held-out songs at seeds 0, 5 and
+# 9 (`tools/quality_sweep.sh`) and the ten MIDI grooves (`tools/groove_quality.py`). "no MRFC"
+# is the full model sampled with `--no-refine`; "no PMC" trains with `--set w_ndf=0`, "no PMG"
+# with `--set pose_token=false`. The objective is the step-5602 model's (`w_root_acc=0`,
+# `w_fk_vel=0`).
 #     cargo build --release -p pamd
 #     [PAMD_MODELS_CACHE=DATA] tools/ablation.sh DIR [STEPS]   # STEPS default 3000: about 1 h on 2 cores
 # Training runs the three models side by side on one thread each and resumes from DIR; a
@@ -44,8 +45,8 @@ cd "$root"
 for v in "${variants[@]}"; do
   settings=()
   for seed in 0 5 9; do
-    settings+=("--steps 20 --guidance 1 --seed $seed")
-    [ "$v" = full ] && settings+=("--steps 20 --guidance 1 --seed $seed --no-refine")
+    settings+=("--steps 20 --guidance 1 --seed $seed --no-beat-sync")
+    [ "$v" = full ] && settings+=("--steps 20 --guidance 1 --seed $seed --no-beat-sync --no-refine")
   done
   echo; echo "### $v, step $steps: six held-out songs, first 60 s"
   PAMD_MODEL="$dir/export-$v" tools/quality_sweep.sh "$dir/sweep-$v" "${settings[@]}"
@@ -55,7 +56,7 @@ echo "| model | BAS (chance) | kinematic lock (chance) | pelvis lock (chance) | 
 echo "|---|---|---|---|---|---|"
 groove() {
   PAMD_MODEL="$dir/export-$1" .venv-analysis/bin/python tools/groove_quality.py --pamd "${PAMD:-target/release/pamd}" \
-    -- "${@:3}" | tail -1 | sed "s/^| mean | |/| $2 |/"
+    -- --steps 20 --guidance 1 --no-beat-sync "${@:3}" | tail -1 | sed "s/^| mean | |/| $2 |/"
 }
 groove full full
 groove full "no MRFC" --no-refine

@@ -4,7 +4,8 @@
 # mean BAS, its chance level, beat-phase locking of the kinematic beats and of the pelvis's
 # lowest points (strength and its chance level), PFC, pelvis flips (one-frame heading snaps,
 # summed over the songs), diversity and the share of frames past
-# the pose prior's threshold for each setting. The setting `truth` scores the recorded dances.
+# the pose prior's threshold for each setting. The setting `truth` scores the recorded dances;
+# generated settings get `pamd generate`'s beat sync unless they say `--no-beat-sync`.
 #     cargo build --release -p pamd
 #     tools/quality_sweep.sh [OUT_DIR] ["truth" "--steps 20 --guidance 1" ...]
 set -euo pipefail

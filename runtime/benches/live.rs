@@ -51,7 +51,7 @@ use pamd::features::{BEAT, Extractor, FRAME_RATE, FeatureRow, ONSET, SAMPLE_RATE
 use pamd::live::hops::HopBuffer;
 use pamd::live::{GenerateError, LiveConfig, LiveMode, PlausibilityMonitor, WindowGenerator};
 use pamd::model::{Generation, Manifest, Threads};
-use pamd::motion::beat_sync::{BeatSync, feature_beats};
+use pamd::motion::beat_sync::BeatSync;
 use pamd::motion::{Fps, Metadata, Motion, Pose};
 use pamd::playback::realtime::{LOOP_PRIORITY, RealTime};
 use pamd::playback::{Hooks, PlayConfig, PlayReport, Player, SimWallClock, Target, Targets};
@@ -396,7 +396,10 @@ fn offline(dir: &Path, song: &Song) -> Result<Offline, String> {
         .map_err(|e| e.to_string())?;
     // Retimed onto the tracked beats as `pamd generate` does by default (live mode does the
     // same hop by hop).
-    let beats = feature_beats(&features.rows[..music.frames.min(features.rows.len())]);
+    let beats = pamd::features::events(
+        &features.rows[..music.frames.min(features.rows.len())],
+        BEAT.start,
+    );
     let motion = BeatSync::default().apply_motion(&dance.motion, &beats).0;
     let report = evaluate(
         &motion,

@@ -9,17 +9,16 @@
 
 use pamd::audio::load_mono;
 use pamd::beat::TrackerConfig;
-use pamd::features::{BEAT, Extractor, FeatureRow, HOP, SAMPLE_RATE, StreamingExtractor};
+use pamd::features::{BEAT, Extractor, HOP, SAMPLE_RATE, StreamingExtractor, events};
 
 const SECONDS: usize = 60;
 /// Streamed beats before this frame are left out: the tracker is still finding the tempo.
 const SETTLED_FRAME: i64 = 150;
 
-fn beat_frames(rows: &[FeatureRow]) -> Vec<i64> {
-    rows.iter()
-        .enumerate()
-        .filter(|(_, r)| r[BEAT.start] > 0.5)
-        .map(|(i, _)| i as i64)
+fn beat_frames(rows: &[pamd::features::FeatureRow]) -> Vec<i64> {
+    events(rows, BEAT.start)
+        .into_iter()
+        .map(|t| t as i64)
         .collect()
 }
 

@@ -191,7 +191,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         report.late_ticks - held_after_first
     );
     if let Some(line) = crate::live::status::sync_summary(&stats) {
-        println!("beat sync       {}", line.trim_start_matches("beat sync: "));
+        println!("beat sync       {line}");
     }
     if let Some(t) = threshold {
         println!(

@@ -12,7 +12,7 @@ use crate::audio::load_mono;
 use crate::features::{self, Extractor};
 use crate::model::{Generation, Manifest, Threads, default_dir};
 use crate::motion::Metadata;
-use crate::motion::beat_sync::{BeatSync, feature_beats};
+use crate::motion::beat_sync::BeatSync;
 use crate::sampler::{Generator, SeededNoise, ddim_eta, guidance_weight, prepare_music};
 
 /// `pamd generate` arguments.
@@ -149,7 +149,10 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         dance.motion
     } else {
         let start = Instant::now();
-        let beats = feature_beats(&feats.rows[..frames.min(feats.rows.len())]);
+        let beats = features::events(
+            &feats.rows[..frames.min(feats.rows.len())],
+            features::BEAT.start,
+        );
         let sync = BeatSync {
             max_shift_frames: args.beat_sync_shift,
             max_rate: args.beat_sync_rate,

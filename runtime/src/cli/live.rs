@@ -244,7 +244,7 @@ pub fn run_with(
         report.wake_late_us.max
     );
     if let Some(line) = crate::live::status::sync_summary(&stats) {
-        eprintln!("{line}");
+        eprintln!("beat sync: {line}");
     }
     if let Some(t) = threshold
         && let Some(line) = crate::live::status::plausibility_summary(&stats, t.0)

@@ -123,10 +123,13 @@ impl Features {
 
     /// Frames whose one-hot column `index` is set.
     pub fn events(&self, index: usize) -> Vec<usize> {
-        (0..self.frames())
-            .filter(|&t| self.rows[t][index] > 0.5)
-            .collect()
+        events(&self.rows, index)
     }
+}
+
+/// Frames of `rows` whose one-hot column `index` is set (e.g. [`BEAT`]`.start`).
+pub fn events(rows: &[FeatureRow], index: usize) -> Vec<usize> {
+    (0..rows.len()).filter(|&t| rows[t][index] > 0.5).collect()
 }
 
 /// Frames of features a whole signal gives (frame t centred on sample t · 512; a single

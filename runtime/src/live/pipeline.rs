@@ -8,8 +8,8 @@ use super::lookahead::window_features;
 use super::plausibility::PlausibilityMonitor;
 use crate::audio::live::{LiveAudio, LiveEvent};
 use crate::features::StreamingExtractor;
-use crate::features::{FRAME_RATE, FeatureRow};
-use crate::motion::beat_sync::{BeatSync, feature_beats};
+use crate::features::{BEAT, FRAME_RATE, FeatureRow, events};
+use crate::motion::beat_sync::BeatSync;
 use crate::motion::{Pose, fk};
 use crate::retarget::human::HumanFrame;
 use crate::retarget::stance::StanceReference;
@@ -388,7 +388,7 @@ impl Generation {
                 }
             }
             if let Some(sync) = &self.config.beat_sync {
-                let (timed, s) = sync.apply(&poses[from..], &feature_beats(&features[from..]));
+                let (timed, s) = sync.apply(&poses[from..], &events(&features[from..], BEAT.start));
                 poses[from..].copy_from_slice(&timed);
                 let stats = &self.stats;
                 stats

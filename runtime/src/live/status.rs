@@ -64,12 +64,13 @@ pub fn plausibility_summary(stats: &LiveStats, threshold_rad: f32) -> Option<Str
     })
 }
 
-/// Beat sync's totals for the closing summary; `None` when it was off or met no beats.
+/// Beat sync's totals for the closing summaries ("N of M beats met ..."); `None` when it was
+/// off or met no beats.
 pub fn sync_summary(stats: &LiveStats) -> Option<String> {
     let beats = stats.sync_beats.load(Ordering::Relaxed);
     (beats > 0).then(|| {
         format!(
-            "beat sync: {} of {beats} beats met by a speed minimum of the dance",
+            "{} of {beats} beats met by a speed minimum of the dance",
             stats.synced_beats.load(Ordering::Relaxed)
         )
     })

@@ -85,6 +85,12 @@ impl BeatSync {
     /// beats matched, ties broken by the least total shift.
     pub fn map(&self, motion_beats: &[usize], music_beats: &[usize], frames: usize) -> TimeMap {
         let last = frames.saturating_sub(1);
+        let identity = TimeMap {
+            knots: vec![(0, 0), (last, last)],
+        };
+        if frames < 2 {
+            return identity;
+        }
         let mut nodes = vec![(0usize, 0usize)];
         for &b in music_beats.iter().filter(|&&b| b > 0 && b < last) {
             for &k in motion_beats.iter().filter(|&&k| k > 0 && k < last) {
@@ -121,10 +127,8 @@ impl BeatSync {
             }
         }
         let end = nodes.len() - 1;
-        if frames < 2 || best[end].is_none() {
-            return TimeMap {
-                knots: vec![(0, 0), (last, last)],
-            };
+        if best[end].is_none() {
+            return identity;
         }
         let mut knots = vec![nodes[end]];
         let mut i = end;
@@ -198,15 +202,6 @@ pub fn retime(poses: &[Pose], map: &TimeMap) -> Vec<Pose> {
                 interpolate(&poses[k], &poses[k + 1], frac)
             }
         })
-        .collect()
-}
-
-/// Frames whose beat column is set, from a slice of feature rows.
-pub fn feature_beats(rows: &[crate::features::FeatureRow]) -> Vec<usize> {
-    rows.iter()
-        .enumerate()
-        .filter(|(_, r)| r[crate::features::BEAT.start] > 0.5)
-        .map(|(i, _)| i)
         .collect()
 }
 

@@ -8,10 +8,13 @@
 use glam::Quat;
 use pamd::audio::groove::Groove;
 use pamd::audio::live::LiveAudio;
+use pamd::audio::resample::resample;
 use pamd::bus::sim::SimTransport;
 use pamd::bus::{BusConfig, ProtocolBus};
-use pamd::features::{FeatureRow, ONSET};
+use pamd::features::{FeatureRow, ONSET, SAMPLE_RATE};
+use pamd::live::hop_maker::HopMaker;
 use pamd::live::hops::HopBuffer;
+use pamd::live::replay::replay;
 use pamd::live::{GenerateError, LiveConfig, LiveMode, WindowGenerator};
 use pamd::motion::Pose;
 use pamd::motion::beat_sync::BeatSync;
@@ -164,6 +167,22 @@ fn run(mode: LiveMode, beat_sync: Option<BeatSync>) {
     let stats = Arc::clone(&pipeline.stats);
     let windows = log.len();
     let dance = pipeline.join();
+    if mode == LiveMode::Delay {
+        // Delay mode's windows wait for all their rows, so the clockless replay of the same
+        // samples makes the same dance.
+        let samples = resample(&groove.render(), groove.rate_hz, SAMPLE_RATE).unwrap();
+        let generator = OnsetArm {
+            log: Arc::new(Mutex::new(Vec::new())),
+            windows: 0,
+        };
+        let mut maker = HopMaker::new(Box::new(generator), None, beat_sync, robot, config.legs);
+        let replayed = replay(&samples, &mut maker, config).unwrap();
+        assert_eq!(replayed.dance.len(), dance.len());
+        assert!(
+            replayed.dance == dance,
+            "the replay's dance differs from live mode's"
+        );
+    }
     assert_eq!(
         dance.len(),
         150 + 75 * (windows - 1),
@@ -211,6 +230,11 @@ fn delay_mode_dances_to_a_groove() {
 #[test]
 fn beat_sync_retimes_the_hops_and_inpaints_what_was_played() {
     run(LiveMode::Lookahead, Some(BeatSync::default()));
+}
+
+#[test]
+fn beat_synced_delay_mode_plays_what_the_replay_makes() {
+    run(LiveMode::Delay, Some(BeatSync::default()));
 }
 
 /// The right arm rises on the music's clock: each rise the robot made in the dance comes

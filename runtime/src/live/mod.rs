@@ -7,10 +7,12 @@
 //! start, limits, ease to rest, torque off).
 
 pub mod generator;
+pub mod hop_maker;
 pub mod hops;
 pub mod lookahead;
 pub mod pipeline;
 pub mod plausibility;
+pub mod replay;
 pub mod status;
 
 pub use generator::{GenerateError, WindowGenerator};

@@ -2,18 +2,16 @@
 //! features and beats → generation (one window per hop, overlap inpainted) → the output
 //! loop's [`HopBuffer`]. Nothing waits on the output loop; it never waits on them.
 
-use super::generator::{GenerateError, WindowGenerator};
+use super::generator::WindowGenerator;
+use super::hop_maker::HopMaker;
 use super::hops::{HOP_SLOTS, Hop, HopBuffer, HopMessage};
-use super::lookahead::window_features;
 use super::plausibility::PlausibilityMonitor;
 use crate::audio::live::{LiveAudio, LiveEvent};
 use crate::features::StreamingExtractor;
-use crate::features::{BEAT, FRAME_RATE, FeatureRow, events};
+use crate::features::{FRAME_RATE, FeatureRow};
+use crate::motion::Pose;
 use crate::motion::beat_sync::BeatSync;
-use crate::motion::{Pose, fk};
-use crate::retarget::human::HumanFrame;
-use crate::retarget::stance::StanceReference;
-use crate::retarget::{LegMode, Options, Retargeter};
+use crate::retarget::LegMode;
 use crate::robot::Robot;
 use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, bounded};
 use std::sync::Arc;
@@ -149,7 +147,7 @@ impl LivePipeline {
 }
 
 /// Feature rows the first lookahead window waits for: 2 s, enough for a first tempo.
-const FIRST_WINDOW_ROWS: usize = 60;
+pub(crate) const FIRST_WINDOW_ROWS: usize = 60;
 
 enum FeatureMessage {
     Rows(Vec<FeatureRow>),
@@ -202,10 +200,9 @@ pub fn start_monitored(
     let generation = std::thread::Builder::new()
         .name("pamd-live-generate".into())
         .spawn(move || {
+            let maker = HopMaker::new(generator, monitor, config.beat_sync, robot, config.legs);
             let mut g = Generation {
-                generator,
-                monitor,
-                robot,
+                maker,
                 config,
                 stats: s,
                 started,
@@ -279,9 +276,7 @@ fn features_thread(
 }
 
 struct Generation {
-    generator: Box<dyn WindowGenerator>,
-    monitor: Option<PlausibilityMonitor>,
-    robot: Robot,
+    maker: HopMaker,
     config: LiveConfig,
     stats: Arc<LiveStats>,
     started: Instant,
@@ -292,45 +287,28 @@ struct Generation {
 
 impl Generation {
     fn run(&mut self, rows_rx: &Receiver<FeatureMessage>, hops_tx: &Sender<HopMessage>) {
-        let window = self.generator.window_frames();
-        let hop = window / 2;
         let delay_s = self.config.behind_music_s();
-        let retargeter = Retargeter::new(
-            &self.robot,
-            Options {
-                leg_mode: self.config.legs,
-                ..Options::default()
-            },
-        );
-        let joints = self.robot.joints.len();
         let mut rows: Vec<FeatureRow> = Vec::new();
         let mut ended: Option<Option<String>> = None;
-        let mut previous: Vec<Pose> = Vec::new();
-        let mut humans: Vec<HumanFrame> = Vec::new();
-        let mut k = 0usize;
         loop {
-            // Window k covers frames [k·hop, k·hop + window); it delivers all of them the
-            // first time and its second half afterwards.
-            let first_new = if k == 0 { 0 } else { k * hop + hop };
-            let all_rows = k * hop + window;
+            let k = self.maker.next_hop();
+            let first_new = self.maker.first_new_frame(k);
+            let all_rows = self.maker.rows_needed(k);
             let due_s = first_new as f64 / FRAME_RATE + delay_s;
             // Delay mode waits for every row of the window. Lookahead starts the window
             // `lead_s` before its first new frame is due, on the rows heard by then (the
             // features run 1.87 s behind the audio), once there are enough for a tempo.
             loop {
-                let heard = rows.len();
-                let wait = match self.config.mode {
-                    _ if heard >= all_rows || ended.is_some() => break,
-                    LiveMode::Delay => Duration::from_secs(1),
-                    LiveMode::Lookahead if heard < FIRST_WINDOW_ROWS => Duration::from_secs(1),
-                    LiveMode::Lookahead => {
-                        let start_s = due_s - self.config.lead_s;
-                        let now_s = self.started.elapsed().as_secs_f64();
-                        if now_s >= start_s {
-                            break;
-                        }
-                        Duration::from_secs_f64(start_s - now_s)
-                    }
+                let wait = match lookahead_wait(
+                    self.config,
+                    rows.len(),
+                    all_rows,
+                    ended.is_some(),
+                    due_s,
+                    self.started.elapsed().as_secs_f64(),
+                ) {
+                    None => break,
+                    Some(wait) => Duration::from_secs_f64(wait),
                 };
                 match rows_rx.recv_timeout(wait) {
                     Ok(FeatureMessage::Rows(mut r)) => rows.append(&mut r),
@@ -351,86 +329,62 @@ impl Generation {
             }
             let began = Instant::now();
             let period = self.stats.tempo().map(|bpm| 60.0 / bpm * FRAME_RATE);
-            let features = window_features(&rows, k * hop, window, period);
-            let keep = if k == 0 { &[][..] } else { &previous[hop..] };
-            let mut poses = match self.generator.generate(&features, keep) {
-                Ok(p) if p.len() == window => p,
-                Ok(p) => {
-                    let e = GenerateError::Shape {
-                        expected: window,
-                        got: p.len(),
-                    };
-                    let _ = hops_tx.send(HopMessage::Done(Some(e.to_string())));
-                    return;
-                }
+            let mut angles = self.recycle.try_recv().unwrap_or_default();
+            let report = match self.maker.make(&rows, period, &mut self.dance, &mut angles) {
+                Ok(r) => r,
                 Err(e) => {
                     let _ = hops_tx.send(HopMessage::Done(Some(e.to_string())));
                     return;
                 }
             };
-            let from = if k == 0 { 0 } else { hop };
-            if let Some(monitor) = &mut self.monitor {
-                match monitor.check(&mut poses[from..]) {
-                    Ok(v) => {
-                        let s = &self.stats;
-                        s.scored_frames
-                            .fetch_add(v.scored as u64, Ordering::Relaxed);
-                        s.implausible_frames
-                            .fetch_add(v.implausible as u64, Ordering::Relaxed);
-                        s.pulled_frames
-                            .fetch_add(v.pulled as u64, Ordering::Relaxed);
-                    }
-                    Err(e) => {
-                        let why = format!("plausibility monitor: {e}");
-                        let _ = hops_tx.send(HopMessage::Done(Some(why)));
-                        return;
-                    }
-                }
-            }
-            if let Some(sync) = &self.config.beat_sync {
-                let (timed, s) = sync.apply(&poses[from..], &events(&features[from..], BEAT.start));
-                poses[from..].copy_from_slice(&timed);
-                let stats = &self.stats;
-                stats
-                    .sync_beats
-                    .fetch_add(s.beats as u64, Ordering::Relaxed);
-                stats
-                    .synced_beats
-                    .fetch_add(s.matched as u64, Ordering::Relaxed);
-            }
-            let fresh: Vec<HumanFrame> = poses[from..]
-                .iter()
-                .map(|p| HumanFrame::from_globals(&fk::forward(p)))
-                .collect();
-            humans.extend_from_slice(&fresh);
-            let reference = StanceReference::from_frames(&humans);
-            let mut angles = self.recycle.try_recv().unwrap_or_default();
-            angles.clear();
-            angles.resize(fresh.len() * joints, 0.0);
-            for (h, out) in fresh.iter().zip(angles.chunks_mut(joints)) {
-                retargeter.limited_frame(h, &reference, out);
-            }
+            let s = &self.stats;
+            let v = report.verdict;
+            s.scored_frames
+                .fetch_add(v.scored as u64, Ordering::Relaxed);
+            s.implausible_frames
+                .fetch_add(v.implausible as u64, Ordering::Relaxed);
+            s.pulled_frames
+                .fetch_add(v.pulled as u64, Ordering::Relaxed);
+            s.sync_beats
+                .fetch_add(report.synced.beats as u64, Ordering::Relaxed);
+            s.synced_beats
+                .fetch_add(report.synced.matched as u64, Ordering::Relaxed);
             let spent = began.elapsed();
-            self.stats
-                .last_generation_us
+            s.last_generation_us
                 .store(spent.as_micros() as u64, Ordering::Relaxed);
-            self.stats.windows.fetch_add(1, Ordering::Relaxed);
+            s.windows.fetch_add(1, Ordering::Relaxed);
             let headroom_ms = (due_s - self.started.elapsed().as_secs_f64()) * 1000.0;
-            self.stats
-                .headroom_ms_offset
+            s.headroom_ms_offset
                 .store((headroom_ms + 1e6).max(1.0) as u64, Ordering::Relaxed);
-            if hops_tx
-                .send(HopMessage::Hop(Hop {
-                    start_frame: from + k * hop,
-                    angles,
-                }))
-                .is_err()
-            {
+            let hop = Hop {
+                start_frame: report.start_frame,
+                angles,
+            };
+            if hops_tx.send(HopMessage::Hop(hop)).is_err() {
                 return;
             }
-            self.dance.extend_from_slice(&poses[from..]);
-            previous = poses;
-            k += 1;
+        }
+    }
+}
+
+/// How long the generation thread waits for more rows before it starts a window, seconds,
+/// or `None` to start now: with `heard` rows of the `needed`, the audio `ended` or not, the
+/// window's first new frame due at `due_s` and the music at `now_s`.
+pub(crate) fn lookahead_wait(
+    config: LiveConfig,
+    heard: usize,
+    needed: usize,
+    ended: bool,
+    due_s: f64,
+    now_s: f64,
+) -> Option<f64> {
+    match config.mode {
+        _ if heard >= needed || ended => None,
+        LiveMode::Delay => Some(1.0),
+        LiveMode::Lookahead if heard < FIRST_WINDOW_ROWS => Some(1.0),
+        LiveMode::Lookahead => {
+            let start_s = due_s - config.lead_s;
+            (now_s < start_s).then_some(start_s - now_s)
         }
     }
 }

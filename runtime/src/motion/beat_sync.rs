@@ -4,8 +4,9 @@
 //! rises or falls in a raised-cosine bump between them, so a speed minimum keeps its place
 //! and shape at the beat it was moved to (a rate that stepped at the beat would shift the
 //! minimum of the smoothed speed by more than the move). The rate stays within
-//! [1 / max_rate, max_rate], and the first and last frames stay where they are (live mode
-//! retimes each hop on its own and the hops still join).
+//! [1 / max_rate, max_rate]. A whole dance keeps its first and last frames; a live hop
+//! ([`BeatSync::apply_after`]) keeps its first and may end behind its last, since the next
+//! window is inpainted from the frames as played.
 
 use super::fk::joint_positions;
 use super::pose::{Motion, Pose};
@@ -39,8 +40,8 @@ const LOOKBACK: usize = 256;
 /// A monotone map from output frames to source frames (fractional), piecewise linear.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TimeMap {
-    /// (output frame, source frame) knots, both strictly increasing, first (0, 0), last
-    /// (n - 1, n - 1).
+    /// (output frame, source frame) knots, both strictly increasing; the first is (s, s)
+    /// for the first frame retimed, the last at the last output frame.
     knots: Vec<(usize, usize)>,
 }
 
@@ -64,6 +65,12 @@ impl TimeMap {
         }
     }
 
+    /// The first and last output frames it maps.
+    pub fn outputs(&self) -> (usize, usize) {
+        let first = self.knots.first().map_or(0, |k| k.0);
+        (first, self.knots.last().map_or(first, |k| k.0))
+    }
+
     /// Music beats met by a kinematic beat: the knots between the two ends.
     pub fn matched(&self) -> usize {
         self.knots.len().saturating_sub(2)
@@ -71,7 +78,7 @@ impl TimeMap {
 }
 
 /// What a retiming did.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Synced {
     /// Music beats a kinematic beat was moved onto (or already on).
     pub matched: usize,
@@ -82,18 +89,33 @@ pub struct Synced {
 impl BeatSync {
     /// The map for `frames` frames with kinematic beats `motion_beats` (speed-array indices,
     /// as [`kinematic_beats`] gives them) and `music_beats` (frame indices): the most music
-    /// beats matched, ties broken by the least total shift.
+    /// beats matched, ties broken by the least total shift. The first and last frames stay.
     pub fn map(&self, motion_beats: &[usize], music_beats: &[usize], frames: usize) -> TimeMap {
+        self.map_span(motion_beats, music_beats, 0, frames, false)
+    }
+
+    /// The map for output frames `start..frames`, starting at source frame `start`. With
+    /// `free_end`, the last frame may show an earlier source frame: after the last beat met
+    /// late the dance plays on at rate 1, that many frames behind.
+    fn map_span(
+        &self,
+        motion_beats: &[usize],
+        music_beats: &[usize],
+        start: usize,
+        frames: usize,
+        free_end: bool,
+    ) -> TimeMap {
         let last = frames.saturating_sub(1);
         let identity = TimeMap {
-            knots: vec![(0, 0), (last, last)],
+            knots: vec![(start.min(last), start.min(last)), (last, last)],
         };
-        if frames < 2 {
+        if frames < start + 2 {
             return identity;
         }
-        let mut nodes = vec![(0usize, 0usize)];
-        for &b in music_beats.iter().filter(|&&b| b > 0 && b < last) {
-            for &k in motion_beats.iter().filter(|&&k| k > 0 && k < last) {
+        let inside = |f: usize| f > start && f < last;
+        let mut nodes = vec![(start, start)];
+        for &b in music_beats.iter().filter(|&&b| inside(b)) {
+            for &k in motion_beats.iter().filter(|&&k| inside(k)) {
                 if k.abs_diff(b) <= self.max_shift_frames {
                     nodes.push((b, k));
                 }
@@ -101,14 +123,12 @@ impl BeatSync {
         }
         nodes.sort_unstable();
         nodes.dedup();
-        nodes.push((last, last));
         // best[i]: (beats matched, -total shift) of the best chain from the start to node i.
         let mut best: Vec<Option<(usize, i64)>> = vec![None; nodes.len()];
         let mut from = vec![0usize; nodes.len()];
         best[0] = Some((0, 0));
         for i in 1..nodes.len() {
             let (b, k) = nodes[i];
-            let gain = usize::from(i + 1 < nodes.len());
             // The start and the last LOOKBACK nodes: a chain skips that many only where no
             // node between is reachable, and an hour-long song stays linear in its beats.
             let near = i.saturating_sub(LOOKBACK).max(1);
@@ -119,19 +139,37 @@ impl BeatSync {
                 if bj >= b || kj >= k || !self.rate_ok(b - bj, k - kj) {
                     continue;
                 }
-                let cand = (n + gain, s - k.abs_diff(b) as i64);
+                let cand = (n + 1, s - k.abs_diff(b) as i64);
                 if best[i].is_none_or(|cur| cand > cur) {
                     best[i] = Some(cand);
                     from[i] = j;
                 }
             }
         }
-        let end = nodes.len() - 1;
-        if best[end].is_none() {
+        // The end: back onto the last frame where the rate allows, else (free end, a beat
+        // met late) on at rate 1 behind it.
+        let end_of = |&(b, k): &(usize, usize)| {
+            if self.rate_ok(last - b, last - k) {
+                Some((last, last))
+            } else if free_end && k <= b {
+                Some((last, last - (b - k)))
+            } else {
+                None
+            }
+        };
+        let Some((i, end)) = (0..nodes.len())
+            .filter_map(|i| {
+                let end = end_of(&nodes[i])?;
+                let (n, s) = best[i]?;
+                Some(((n, s - (last - end.1) as i64), i, end))
+            })
+            .max()
+            .map(|(_, i, end)| (i, end))
+        else {
             return identity;
-        }
-        let mut knots = vec![nodes[end]];
-        let mut i = end;
+        };
+        let mut knots = vec![end, nodes[i]];
+        let mut i = i;
         while i != 0 {
             i = from[i];
             knots.push(nodes[i]);
@@ -149,14 +187,30 @@ impl BeatSync {
 
     /// `poses` retimed onto `music_beats` (frame indices into `poses`).
     pub fn apply(&self, poses: &[Pose], music_beats: &[usize]) -> (Vec<Pose>, Synced) {
-        let (map, synced) = self.map_poses(poses, music_beats);
+        let (map, synced) = self.map_poses(poses, music_beats, 0, false);
+        (retime(poses, &map), synced)
+    }
+
+    /// The frames of `poses` from `from` on, retimed onto `music_beats` (frame indices into
+    /// `poses`): frame `from` stays, and the last may show an earlier frame. The frames
+    /// before `from` (already played) count toward the speed minima near it.
+    pub fn apply_after(
+        &self,
+        poses: &[Pose],
+        music_beats: &[usize],
+        from: usize,
+    ) -> (Vec<Pose>, Synced) {
+        if from >= poses.len() {
+            return (Vec::new(), Synced::default());
+        }
+        let (map, synced) = self.map_poses(poses, music_beats, from, true);
         (retime(poses, &map), synced)
     }
 
     /// A whole motion retimed onto `music_beats`; contact labels follow the nearest source
     /// frame.
     pub fn apply_motion(&self, motion: &Motion, music_beats: &[usize]) -> (Motion, Synced) {
-        let (map, synced) = self.map_poses(&motion.poses, music_beats);
+        let (map, synced) = self.map_poses(&motion.poses, music_beats, 0, false);
         let contacts = motion.contacts.as_ref().map(|c| {
             (0..motion.poses.len())
                 .map(|t| {
@@ -175,23 +229,35 @@ impl BeatSync {
         (out, synced)
     }
 
-    fn map_poses(&self, poses: &[Pose], music_beats: &[usize]) -> (TimeMap, Synced) {
+    fn map_poses(
+        &self,
+        poses: &[Pose],
+        music_beats: &[usize],
+        from: usize,
+        free_end: bool,
+    ) -> (TimeMap, Synced) {
         let positions: Vec<_> = poses.iter().map(joint_positions).collect();
-        let map = self.map(&kinematic_beats(&positions), music_beats, poses.len());
+        let motion_beats = kinematic_beats(&positions);
+        let map = self.map_span(&motion_beats, music_beats, from, poses.len(), free_end);
         let synced = Synced {
             matched: map.matched(),
-            beats: music_beats.iter().filter(|&&b| b < poses.len()).count(),
+            beats: music_beats
+                .iter()
+                .filter(|&&b| b >= from && b < poses.len())
+                .count(),
         };
         (map, synced)
     }
 }
 
-/// The poses at the map's source times: exact on whole frames, slerped between them.
+/// The poses at the map's source times, for its output frames from the first knot's to
+/// the last's: exact on whole frames, slerped between them.
 pub fn retime(poses: &[Pose], map: &TimeMap) -> Vec<Pose> {
     let Some(last) = poses.len().checked_sub(1) else {
         return Vec::new();
     };
-    (0..poses.len())
+    let (first, end) = map.outputs();
+    (first..=end.min(last))
         .map(|t| {
             let at = map.source(t).clamp(0.0, last as f64);
             let k = at.floor() as usize;
@@ -277,11 +343,56 @@ mod tests {
         assert_eq!(map.matched(), 2);
     }
 
+    /// The hop's frames after the played ones, and their kinematic beats from 80 on.
+    fn played_beats(played: &[Pose], hop: &[Pose]) -> Vec<usize> {
+        let mut all = played.to_vec();
+        all.extend_from_slice(hop);
+        kin(&all).into_iter().filter(|&k| k >= 80).collect()
+    }
+
+    #[test]
+    fn a_hop_keeps_its_first_frame_and_ends_behind_after_early_dips() {
+        let beats: Vec<usize> = (0..7).map(|i| 10 + 20 * i).collect();
+        // Dips 5 frames before each beat: meeting them delays the dance.
+        let early = swinging(150, 20.0, 6.0);
+        let (hop, s) = BeatSync::default().apply_after(&early, &beats, 75);
+        assert_eq!(hop.len(), 75, "the frames from 75 on");
+        assert_eq!(
+            hop[0], early[75],
+            "the hop starts where the played frames end"
+        );
+        // Beat 90 would need the rate to fall below 1/1.5 straight after frame 75.
+        assert_eq!((s.matched, s.beats), (2, 3), "beats 110 and 130");
+        let after = beat_align_score(&[110, 130], &played_beats(&early[..75], &hop));
+        assert!(after > 0.9, "BAS of the met beats {after}");
+        // After the last beat met, the hop plays on at rate 1, 5 frames behind.
+        assert_eq!(hop[74], early[144]);
+        // The whole-dance form keeps the last frame.
+        let (whole, _) = BeatSync::default().apply(&early, &beats);
+        assert_eq!(whole[149], early[149]);
+    }
+
+    #[test]
+    fn a_hop_catches_up_after_late_dips() {
+        let beats: Vec<usize> = (0..7).map(|i| 10 + 20 * i).collect();
+        // Dips 3 frames after each beat: the map runs ahead and eases back by the end.
+        let late = swinging(150, 20.0, 14.0);
+        let (hop, s) = BeatSync::default().apply_after(&late, &beats, 75);
+        assert_eq!((s.matched, s.beats), (3, 3), "{s:?}");
+        let after = beat_align_score(&[90, 110, 130], &played_beats(&late[..75], &hop));
+        assert!(after > 0.9, "BAS of the met beats {after}");
+        assert_eq!(hop[74], late[149]);
+    }
+
     #[test]
     fn short_and_empty_motions_pass_through() {
         let sync = BeatSync::default();
         assert!(sync.apply(&[], &[0]).0.is_empty());
         let one = vec![Pose::standing()];
         assert_eq!(sync.apply(&one, &[0]).0, one);
+        assert_eq!(sync.apply_after(&one, &[0], 0).0, one);
+        let two = vec![Pose::standing(); 2];
+        assert_eq!(sync.apply_after(&two, &[0], 1).0, two[1..]);
+        assert!(sync.apply_after(&two, &[0], 2).0.is_empty());
     }
 }

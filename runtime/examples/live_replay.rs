@@ -1,0 +1,137 @@
+//! Live mode's dance against offline generation's, song by song, without the clock: each
+//! song is replayed through live mode's hops ([`pamd::live::replay`]) in lookahead and delay
+//! mode and generated whole as `pamd generate` does, and all three are scored against the
+//! song's offline beat track.
+//!
+//!     cargo run --release -p pamd --example live_replay -- [--seconds S] [--seed N] SONG...
+//!
+//! Columns: BAS − chance of the generated human dance (before retargeting), the BAS ratio
+//! live ÷ offline, and the beats live beat sync met. The model is `PAMD_MODEL` or the
+//! shipped one.
+
+use anyhow::Context;
+use pamd::eval::bas::{BeatAlignment, beat_alignment};
+use pamd::features::{BEAT, Extractor, SAMPLE_RATE, StreamingExtractor, events};
+use pamd::live::hop_maker::HopMaker;
+use pamd::live::replay::replay;
+use pamd::live::{LiveConfig, LiveMode};
+use pamd::model::{Generation, Manifest, Threads};
+use pamd::motion::beat_sync::{BeatSync, Synced};
+use pamd::motion::fk::joint_positions;
+use pamd::motion::{Metadata, Pose};
+use pamd::sampler::live::ModelWindows;
+use pamd::sampler::{Generator, SeededNoise, prepare_music};
+use std::path::{Path, PathBuf};
+
+fn score(dance: &[Pose], beats: &[usize]) -> BeatAlignment {
+    let points: Vec<_> = dance.iter().map(joint_positions).collect();
+    let beats: Vec<usize> = beats.iter().copied().filter(|&b| b < dance.len()).collect();
+    beat_alignment(&points, &beats, 0)
+}
+
+fn offline(dir: &Path, samples: &[f32], seed: u64) -> anyhow::Result<(Vec<Pose>, Synced)> {
+    let manifest = Manifest::load(dir)?;
+    let music = prepare_music(samples.to_vec(), None, manifest.window)?;
+    let features = Extractor::new().offline(&music.samples)?;
+    let models = Generation::from_manifest(manifest, music.plan.count, Threads(1))?;
+    let mut generator = Generator::new(models, music.plan)?;
+    let options = generator.default_options();
+    let dance = generator.dance(
+        &features.rows,
+        music.frames,
+        &options,
+        &mut SeededNoise::new(seed),
+        |_, _| {},
+        Metadata::default(),
+    )?;
+    let beats = events(
+        &features.rows[..music.frames.min(features.rows.len())],
+        BEAT.start,
+    );
+    let (motion, synced) = BeatSync::default().apply_motion(&dance.motion, &beats);
+    Ok((motion.poses, synced))
+}
+
+fn main() -> anyhow::Result<()> {
+    let mut seconds = 60.0f64;
+    let mut seed = 0u64;
+    let mut songs = Vec::new();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--seconds" => seconds = args.next().context("--seconds S")?.parse()?,
+            "--seed" => seed = args.next().context("--seed N")?.parse()?,
+            _ => songs.push(PathBuf::from(a)),
+        }
+    }
+    anyhow::ensure!(
+        !songs.is_empty(),
+        "usage: live_replay [--seconds S] [--seed N] SONG..."
+    );
+    let dir = std::env::var_os("PAMD_MODEL")
+        .map(PathBuf::from)
+        .unwrap_or_else(pamd::model::default_dir);
+    let robot = pamd::robot::load("op3")?;
+    println!(
+        "| song | offline BAS − chance | synced | lookahead BAS − chance | ratio | synced | on streamed beats | delay BAS − chance | ratio | synced | on streamed beats |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    for path in &songs {
+        let mut samples = pamd::audio::load_mono(path, SAMPLE_RATE)?;
+        samples.truncate((seconds * f64::from(SAMPLE_RATE)) as usize);
+        let beats = Extractor::new().offline(&samples)?.events(BEAT.start);
+        let (off_dance, off_synced) = offline(&dir, &samples, seed)?;
+        let off = score(&off_dance, &beats);
+        let streamed = {
+            let mut x = StreamingExtractor::new(Default::default());
+            let mut rows = Vec::new();
+            for c in samples.chunks(pamd::features::HOP) {
+                x.push(c, &mut rows)?;
+            }
+            x.finish(&mut rows)?;
+            events(&rows, BEAT.start)
+        };
+        let name = path
+            .file_stem()
+            .map_or(String::new(), |n| n.to_string_lossy().into());
+        let mut row = format!(
+            "| {name} | {:.3} − {:.3} = {:+.3} | {}/{} |",
+            off.score,
+            off.chance,
+            off.score - off.chance,
+            off_synced.matched,
+            off_synced.beats
+        );
+        for mode in [LiveMode::Lookahead, LiveMode::Delay] {
+            let config = LiveConfig {
+                mode,
+                ..LiveConfig::default()
+            };
+            let windows = ModelWindows::load(&dir, Threads(1), seed)?;
+            let mut maker = HopMaker::new(
+                Box::new(windows),
+                None,
+                config.beat_sync,
+                robot.clone(),
+                config.legs,
+            );
+            let live = replay(&samples, &mut maker, config)
+                .with_context(|| format!("replaying {}", path.display()))?;
+            let s = score(&live.dance, &beats);
+            let own = score(&live.dance, &streamed);
+            row += &format!(
+                " {:.3} − {:.3} = {:+.3} | {:.0}% | {}/{} | {:.3} − {:.3} |",
+                s.score,
+                s.chance,
+                s.score - s.chance,
+                100.0 * s.score / off.score,
+                live.synced.matched,
+                live.synced.beats,
+                own.score,
+                own.chance
+            );
+        }
+        println!("{row}");
+    }
+    Ok(())
+}

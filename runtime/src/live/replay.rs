@@ -1,0 +1,189 @@
+//! Live mode without the clock: a song streamed through the features as the features thread
+//! streams it, and each hop made from the rows that thread would have heard when the
+//! generation thread started it. The dance is the one `pamd live --input SONG` plays when
+//! generation keeps up, made as fast as the model runs and the same on every run.
+
+use super::hop_maker::{HopError, HopMaker};
+use super::pipeline::{LiveConfig, lookahead_wait};
+use crate::features::{FRAME_RATE, FeatureError, FeatureRow, HOP, SAMPLE_RATE, StreamingExtractor};
+use crate::motion::Pose;
+use crate::motion::beat_sync::Synced;
+
+/// Why a replay stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    /// The song's samples could not be streamed.
+    #[error("features: {0}")]
+    Features(#[from] FeatureError),
+    /// A hop could not be made.
+    #[error("hop {hop}: {source}")]
+    Hop {
+        /// Which hop.
+        hop: usize,
+        /// Why.
+        source: HopError,
+    },
+}
+
+/// The dance a replay made.
+#[derive(Debug, Clone, Default)]
+pub struct Replayed {
+    /// The human dance, frame by frame at 30 fps from the music's start.
+    pub dance: Vec<Pose>,
+    /// Servo angles, frames × joints, the same frames.
+    pub angles: Vec<f32>,
+    /// Music time at which the rows each hop's window was made from had been heard, seconds.
+    pub started_s: Vec<f64>,
+    /// Beat sync's counts over all hops.
+    pub synced: Synced,
+}
+
+/// What the features thread had published after each audio chunk.
+struct Heard {
+    /// Rows emitted.
+    rows: usize,
+    /// The tracker's beat period, frames, as the status counters round it.
+    period: Option<f64>,
+}
+
+/// Replay live mode (`config`'s mode, lead and delay) over mono `samples` at
+/// [`SAMPLE_RATE`], making the hops with `maker`.
+pub fn replay(
+    samples: &[f32],
+    maker: &mut HopMaker,
+    config: LiveConfig,
+) -> Result<Replayed, ReplayError> {
+    let mut extractor = StreamingExtractor::new(Default::default());
+    let mut rows: Vec<FeatureRow> = Vec::new();
+    let mut heard = vec![Heard {
+        rows: 0,
+        period: None,
+    }];
+    let period = |x: &StreamingExtractor| {
+        x.tracker()
+            .tempo()
+            .map(|bpm| 60.0 / ((bpm.0 * 100.0).round() / 100.0) * FRAME_RATE)
+    };
+    for chunk in samples.chunks(HOP) {
+        extractor.push(chunk, &mut rows)?;
+        heard.push(Heard {
+            rows: rows.len(),
+            period: period(&extractor),
+        });
+    }
+    extractor.finish(&mut rows)?;
+    let end = heard.len() - 1;
+    heard[end] = Heard {
+        rows: rows.len(),
+        period: period(&extractor),
+    };
+    let chunk_s = HOP as f64 / f64::from(SAMPLE_RATE);
+    let mut out = Replayed::default();
+    // State c: c chunks delivered, at music time c · chunk_s; the last state has the
+    // stream finished.
+    let mut c = 0;
+    loop {
+        let k = maker.next_hop();
+        let first_new = maker.first_new_frame(k);
+        let needed = maker.rows_needed(k);
+        let due_s = first_new as f64 / FRAME_RATE + config.behind_music_s();
+        // The first state in which the generation thread stops waiting: the rows it holds
+        // do not change until the next chunk arrives, so it starts in state c if it would
+        // start just before then.
+        while c < end {
+            let next_s = (c + 1) as f64 * chunk_s - 1e-9;
+            match lookahead_wait(config, heard[c].rows, needed, false, due_s, next_s) {
+                None => break,
+                Some(_) => c += 1,
+            }
+        }
+        let h = &heard[c];
+        if c == end && h.rows <= first_new {
+            return Ok(out);
+        }
+        out.started_s.push(c as f64 * chunk_s);
+        let mut angles = Vec::new();
+        let report = maker
+            .make(&rows[..h.rows], h.period, &mut out.dance, &mut angles)
+            .map_err(|source| ReplayError::Hop { hop: k, source })?;
+        out.angles.extend_from_slice(&angles);
+        out.synced.beats += report.synced.beats;
+        out.synced.matched += report.synced.matched;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::audio::groove::Groove;
+    use crate::live::{GenerateError, LiveMode, WindowGenerator};
+
+    /// Standing still: what is tested here is when each window starts.
+    struct Still;
+
+    impl WindowGenerator for Still {
+        fn window_frames(&self) -> usize {
+            150
+        }
+
+        fn generate(
+            &mut self,
+            features: &[FeatureRow],
+            keep: &[Pose],
+        ) -> Result<Vec<Pose>, GenerateError> {
+            assert_eq!(features.len(), 150);
+            let mut out = keep.to_vec();
+            out.resize(150, Pose::standing());
+            Ok(out)
+        }
+    }
+
+    fn groove_replay(mode: LiveMode) -> Replayed {
+        let groove = Groove {
+            bpm: 120.0,
+            bars: 6,
+            rate_hz: SAMPLE_RATE,
+        };
+        let robot = crate::robot::load("op3").expect("op3");
+        let config = LiveConfig {
+            mode,
+            ..LiveConfig::default()
+        };
+        let mut maker = HopMaker::new(Box::new(Still), None, None, robot, config.legs);
+        replay(&groove.render(), &mut maker, config).expect("replay")
+    }
+
+    #[test]
+    fn every_hop_is_made_from_the_rows_heard_when_it_starts() {
+        // 12 s of music, 361 rows: window 0, then hops of 75 frames until one starts after
+        // the stream ended with every frame covered (lookahead may start one more before).
+        let look = groove_replay(LiveMode::Lookahead);
+        assert_eq!(look.dance.len(), 150 + 75 * (look.started_s.len() - 1));
+        assert!(look.dance.len() >= 361, "{} frames", look.dance.len());
+        assert_eq!(look.angles.len(), look.dance.len() * 20);
+        let lead = LiveConfig::default().lead_s;
+        for (k, &t) in look.started_s.iter().enumerate().skip(1) {
+            let due = (k + 1) as f64 * 2.5;
+            // Started by the timer before its hop was due, not later (the first window
+            // waits for 2 s of rows, 2 s plus the features' 1.87 s).
+            assert!(
+                t <= (due - lead).max(3.9) && t > due - lead - 0.1,
+                "hop {k} at {t}"
+            );
+        }
+        let delay = groove_replay(LiveMode::Delay);
+        assert_eq!(
+            delay.dance.len(),
+            375,
+            "hops to frame 375, the first past row 361"
+        );
+        for (k, &t) in delay.started_s.iter().enumerate() {
+            // Delay mode waits until the window's last row is out of the features.
+            let last_row_s = (150 + 75 * k) as f64 / 30.0;
+            assert!(
+                t >= last_row_s.min(12.0) - 0.05,
+                "window {k} started at {t} s"
+            );
+        }
+    }
+}

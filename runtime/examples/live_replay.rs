@@ -3,11 +3,12 @@
 //! mode and generated whole as `pamd generate` does, and all three are scored against the
 //! song's offline beat track.
 //!
-//!     cargo run --release -p pamd --example live_replay -- [--seconds S] [--seed N] SONG...
+//!     cargo run --release -p pamd --example live_replay -- [--seconds S] [--seed N]
+//!         [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] SONG...
 //!
-//! Columns: BAS − chance of the generated human dance (before retargeting), the BAS ratio
-//! live ÷ offline, and the beats live beat sync met. The model is `PAMD_MODEL` or the
-//! shipped one.
+//! Columns: BAS − chance of the generated human dance (before retargeting), offline's PFC,
+//! the BAS ratio live ÷ offline, the beats beat sync met, and the live dance's BAS against
+//! the streamed beat column it was synced to. The model is `PAMD_MODEL` or the shipped one.
 
 use anyhow::Context;
 use pamd::eval::bas::{BeatAlignment, beat_alignment};
@@ -29,7 +30,12 @@ fn score(dance: &[Pose], beats: &[usize]) -> BeatAlignment {
     beat_alignment(&points, &beats, 0)
 }
 
-fn offline(dir: &Path, samples: &[f32], seed: u64) -> anyhow::Result<(Vec<Pose>, Synced)> {
+fn offline(
+    dir: &Path,
+    samples: &[f32],
+    seed: u64,
+    sync: Option<BeatSync>,
+) -> anyhow::Result<(Vec<Pose>, Synced, Option<f64>)> {
     let manifest = Manifest::load(dir)?;
     let music = prepare_music(samples.to_vec(), None, manifest.window)?;
     let features = Extractor::new().offline(&music.samples)?;
@@ -48,39 +54,57 @@ fn offline(dir: &Path, samples: &[f32], seed: u64) -> anyhow::Result<(Vec<Pose>,
         &features.rows[..music.frames.min(features.rows.len())],
         BEAT.start,
     );
-    let (motion, synced) = BeatSync::default().apply_motion(&dance.motion, &beats);
-    Ok((motion.poses, synced))
+    let (motion, synced) = match sync {
+        Some(sync) => sync.apply_motion(&dance.motion, &beats),
+        None => (dance.motion, Synced::default()),
+    };
+    let pfc =
+        pamd::eval::dance::evaluate(&motion, Path::new("offline"), &beats, music.frames, None)?.pfc;
+    Ok((motion.poses, synced, pfc))
 }
 
 fn main() -> anyhow::Result<()> {
     let mut seconds = 60.0f64;
     let mut seed = 0u64;
+    let mut sync = BeatSync::default();
+    let mut no_sync = false;
     let mut songs = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--seconds" => seconds = args.next().context("--seconds S")?.parse()?,
             "--seed" => seed = args.next().context("--seed N")?.parse()?,
+            "--beat-sync-rate" => {
+                sync.max_rate = args.next().context("--beat-sync-rate R")?.parse()?
+            }
+            "--no-beat-sync" => no_sync = true,
+            "--beat-sync-accent" => {
+                sync.accent = args.next().context("--beat-sync-accent A")?.parse()?;
+            }
+            "--beat-sync-shift" => {
+                sync.max_shift_frames = args.next().context("--beat-sync-shift F")?.parse()?;
+            }
             _ => songs.push(PathBuf::from(a)),
         }
     }
     anyhow::ensure!(
         !songs.is_empty(),
-        "usage: live_replay [--seconds S] [--seed N] SONG..."
+        "usage: live_replay [--seconds S] [--seed N] [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] SONG..."
     );
     let dir = std::env::var_os("PAMD_MODEL")
         .map(PathBuf::from)
         .unwrap_or_else(pamd::model::default_dir);
     let robot = pamd::robot::load("op3")?;
     println!(
-        "| song | offline BAS − chance | synced | lookahead BAS − chance | ratio | synced | on streamed beats | delay BAS − chance | ratio | synced | on streamed beats |"
+        "| song | offline BAS − chance | offline PFC | synced | lookahead BAS − chance | ratio | synced | on streamed beats | delay BAS − chance | ratio | synced | on streamed beats |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     for path in &songs {
         let mut samples = pamd::audio::load_mono(path, SAMPLE_RATE)?;
         samples.truncate((seconds * f64::from(SAMPLE_RATE)) as usize);
         let beats = Extractor::new().offline(&samples)?.events(BEAT.start);
-        let (off_dance, off_synced) = offline(&dir, &samples, seed)?;
+        let (off_dance, off_synced, off_pfc) =
+            offline(&dir, &samples, seed, (!no_sync).then_some(sync))?;
         let off = score(&off_dance, &beats);
         let streamed = {
             let mut x = StreamingExtractor::new(Default::default());
@@ -95,16 +119,18 @@ fn main() -> anyhow::Result<()> {
             .file_stem()
             .map_or(String::new(), |n| n.to_string_lossy().into());
         let mut row = format!(
-            "| {name} | {:.3} − {:.3} = {:+.3} | {}/{} |",
+            "| {name} | {:.3} − {:.3} = {:+.3} | {:.2} | {}/{} |",
             off.score,
             off.chance,
             off.score - off.chance,
+            off_pfc.unwrap_or(f64::NAN),
             off_synced.matched,
             off_synced.beats
         );
         for mode in [LiveMode::Lookahead, LiveMode::Delay] {
             let config = LiveConfig {
                 mode,
+                beat_sync: (!no_sync).then_some(sync),
                 ..LiveConfig::default()
             };
             let windows = ModelWindows::load(&dir, Threads(1), seed)?;

@@ -117,6 +117,24 @@ fn streaming_rows_equal_offline_rows_after_warm_up() {
             ours * 10 >= theirs * 7 && ours <= theirs * 13 / 10 + 2,
             "beats {ours} vs {theirs}"
         );
+        // ...marked where offline marks them, on the envelope's peak, to a frame.
+        let theirs = offline.events(BEAT.start);
+        let mut offsets: Vec<i64> = rows
+            .events(BEAT.start)
+            .iter()
+            .filter_map(|&b| {
+                theirs
+                    .iter()
+                    .map(|&o| b as i64 - o as i64)
+                    .min_by_key(|d| d.abs())
+            })
+            .collect();
+        offsets.sort_unstable();
+        let median = offsets[offsets.len() / 2];
+        assert!(
+            median.abs() <= 1,
+            "chunk {chunk}: median beat offset {median}: {offsets:?}"
+        );
     }
 }
 

@@ -56,6 +56,9 @@ pub struct GenerateArgs {
     /// Beat sync: the farthest a speed minimum moves to meet a beat, frames.
     #[arg(long, value_name = "FRAMES", default_value_t = BeatSync::default().max_shift_frames)]
     beat_sync_shift: usize,
+    /// Beat sync: how much slower the dance plays at a beat it met than around it, 0 to 0.5.
+    #[arg(long, value_name = "SHARE", default_value_t = BeatSync::default().accent)]
+    beat_sync_accent: f64,
 }
 
 /// Runs `pamd generate`.
@@ -76,6 +79,12 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         bail!(
             "--beat-sync-rate {}: expected a rate of 1 or more",
             args.beat_sync_rate
+        );
+    }
+    if !(0.0..=0.5).contains(&args.beat_sync_accent) {
+        bail!(
+            "--beat-sync-accent {}: expected a share from 0 to 0.5",
+            args.beat_sync_accent
         );
     }
     if args.threads == 0 {
@@ -156,6 +165,7 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         let sync = BeatSync {
             max_shift_frames: args.beat_sync_shift,
             max_rate: args.beat_sync_rate,
+            accent: args.beat_sync_accent,
         };
         let (synced, s) = sync.apply_motion(&dance.motion, &beats);
         eprintln!(

@@ -11,7 +11,9 @@
 //! - the chroma's CQT has a fixed tuning (A440 unless given), where offline estimates it
 //!   from the whole signal as librosa does;
 //! - the beat column comes from the causal [`BeatTracker`], not librosa's dynamic
-//!   programme, which chooses each beat knowing all later ones.
+//!   programme, which chooses each beat knowing all later ones. It marks each beat where
+//!   offline's does, on the onset envelope's peak, which is
+//!   [`TrackerConfig::onset_lag_frames`] after the beat time the tracker reports.
 //!
 //! A row is emitted [`StreamingExtractor::LATENCY_FRAMES`] frames plus the CQT's own
 //! look-ahead after its frame centre (56 frames, 1.87 s, in all; measured in
@@ -55,6 +57,10 @@ pub struct StreamingExtractor {
     next_peak_allowed: usize,
     tracker: BeatTracker,
     tracked: usize,
+    /// Frames the beat column marks after the tracker's beat times: the tracker stamps a
+    /// beat at the sound's onset, librosa's beat track (the offline column, and what the
+    /// model was trained on) at the onset envelope's peak, this much later.
+    beat_column_lag: f64,
     beat_frames: BTreeSet<usize>,
 }
 
@@ -94,6 +100,7 @@ impl StreamingExtractor {
             quant_base: 0,
             emitted: 0,
             next_peak_allowed: 0,
+            beat_column_lag: tracker.onset_lag_frames,
             tracker: BeatTracker::new(tracker),
             tracked: 0,
             beat_frames: BTreeSet::new(),
@@ -177,7 +184,8 @@ impl StreamingExtractor {
                 BandOnsets::ZERO
             };
             if let Some(Beat { frame, .. }) = self.tracker.push(onsets) {
-                self.beat_frames.insert(frame.round().max(0.0) as usize);
+                let marked = frame + self.beat_column_lag;
+                self.beat_frames.insert(marked.round().max(0.0) as usize);
             }
             self.tracked += 1;
         }
@@ -240,5 +248,37 @@ impl StreamingExtractor {
             self.next_peak_allowed = t + self.pick.wait + 1;
         }
         peak
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::audio::groove::Groove;
+
+    #[test]
+    fn the_beat_column_marks_each_tracked_beat_on_the_envelope_peak() {
+        let groove = Groove {
+            bpm: 120.0,
+            bars: 4,
+            rate_hz: SAMPLE_RATE,
+        };
+        let config = TrackerConfig::default();
+        let mut stream = StreamingExtractor::new(config);
+        let mut rows = Vec::new();
+        for chunk in groove.render().chunks(HOP) {
+            stream.push(chunk, &mut rows).expect("push");
+        }
+        stream.finish(&mut rows).expect("finish");
+        let marked = super::super::events(&rows, BEAT.start);
+        let expected: Vec<usize> = stream
+            .tracker()
+            .beats()
+            .iter()
+            .map(|b| (b.frame + config.onset_lag_frames).round() as usize)
+            .filter(|&f| f < rows.len())
+            .collect();
+        assert!(expected.len() >= 10, "{} beats", expected.len());
+        assert_eq!(marked, expected);
     }
 }

@@ -21,6 +21,10 @@ pub struct BeatSync {
     /// The fastest local playback rate (source frames per output frame); its inverse is the
     /// slowest.
     pub max_rate: f64,
+    /// How much slower than its neighbours the dance plays at a beat it met, as a share of
+    /// the rate (0: not at all): a slight hold on the beat, which deepens the speed minimum
+    /// there instead of leaving the smoothing to find one between beats.
+    pub accent: f64,
 }
 
 impl Default for BeatSync {
@@ -30,6 +34,7 @@ impl Default for BeatSync {
         Self {
             max_shift_frames: 6,
             max_rate: 1.5,
+            accent: DEFAULT_ACCENT,
         }
     }
 }
@@ -37,12 +42,67 @@ impl Default for BeatSync {
 /// How many earlier pairs the matching looks back over for each pair (besides the start).
 const LOOKBACK: usize = 256;
 
+/// Points per segment at which the rate is checked against its bounds.
+const RATE_SAMPLES: usize = 32;
+
+/// [`BeatSync::accent`]'s default: none. An accent of 0.2 raised BAS by about 0.01 on
+/// held-out songs and PFC by 0.04 (`examples/live_replay`), a poor trade.
+pub const DEFAULT_ACCENT: f64 = 0.0;
+
+/// The stretch of a map between two knots, `len` output frames showing `len + extra`
+/// source frames. Its rate is 1 at both knots, less the accent at a met beat, with zero
+/// slope there, and rises or falls between them in raised-cosine shapes.
+#[derive(Debug, Clone, Copy)]
+struct Segment {
+    len: f64,
+    extra: f64,
+    accent_start: f64,
+    accent_end: f64,
+}
+
+/// Shape of an accent at the segment's end (u = 1): q(0) = 0, q(1) = −1, zero slope at
+/// both ends, zero mean, so it moves no knot.
+fn accent_shape(u: f64) -> f64 {
+    use std::f64::consts::PI;
+    0.5 * (PI * u).cos() - 0.5 * (2.0 * PI * u).cos()
+}
+
+/// Integral of [`accent_shape`] from 0 to `u`.
+fn accent_integral(u: f64) -> f64 {
+    use std::f64::consts::PI;
+    (PI * u).sin() / (2.0 * PI) - (2.0 * PI * u).sin() / (4.0 * PI)
+}
+
+impl Segment {
+    /// Source frames past the first knot, `x` output frames past it (exact on whole
+    /// frames where the segment is the identity).
+    fn source(&self, x: f64) -> f64 {
+        let tau = std::f64::consts::TAU;
+        let u = x / self.len;
+        let bump = u - (tau * u).sin() / tau;
+        x + self.extra * bump
+            + self.len
+                * (self.accent_end * accent_integral(u)
+                    - self.accent_start * accent_integral(1.0 - u))
+    }
+
+    /// Playback rate at fraction `u`.
+    fn rate(&self, u: f64) -> f64 {
+        let tau = std::f64::consts::TAU;
+        1.0 + self.extra / self.len * (1.0 - (tau * u).cos())
+            + self.accent_end * accent_shape(u)
+            + self.accent_start * accent_shape(1.0 - u)
+    }
+}
+
 /// A monotone map from output frames to source frames (fractional), piecewise linear.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TimeMap {
     /// (output frame, source frame) knots, both strictly increasing; the first is (s, s)
     /// for the first frame retimed, the last at the last output frame.
     knots: Vec<(usize, usize)>,
+    /// The accent at the knots between the ends (the met beats).
+    accent: f64,
 }
 
 impl TimeMap {
@@ -54,14 +114,23 @@ impl TimeMap {
         }
         let (b0, k0) = self.knots[i - 1];
         match self.knots.get(i) {
-            Some(&(b1, k1)) => {
-                let len = (b1 - b0) as f64;
-                let extra = (k1 - k0) as f64 - len;
-                let u = (t - b0) as f64 / len;
-                let bump = u - (std::f64::consts::TAU * u).sin() / std::f64::consts::TAU;
-                k0 as f64 + (t - b0) as f64 + extra * bump
+            Some(&(b1, _)) => {
+                debug_assert!(b1 > b0);
+                k0 as f64 + self.segment(i - 1).source((t - b0) as f64)
             }
             None => k0 as f64,
+        }
+    }
+
+    /// The segment from knot `i` to knot `i + 1`.
+    fn segment(&self, i: usize) -> Segment {
+        let ((b0, k0), (b1, k1)) = (self.knots[i], self.knots[i + 1]);
+        let beat = |j: usize| j > 0 && j + 1 < self.knots.len();
+        Segment {
+            len: (b1 - b0) as f64,
+            extra: k1 as f64 - k0 as f64 - (b1 - b0) as f64,
+            accent_start: if beat(i) { self.accent } else { 0.0 },
+            accent_end: if beat(i + 1) { self.accent } else { 0.0 },
         }
     }
 
@@ -108,6 +177,7 @@ impl BeatSync {
         let last = frames.saturating_sub(1);
         let identity = TimeMap {
             knots: vec![(start.min(last), start.min(last)), (last, last)],
+            accent: self.accent,
         };
         if frames < start + 2 {
             return identity;
@@ -136,7 +206,7 @@ impl BeatSync {
                 let (Some((n, s)), (bj, kj)) = (best[j], nodes[j]) else {
                     continue;
                 };
-                if bj >= b || kj >= k || !self.rate_ok(b - bj, k - kj) {
+                if bj >= b || kj >= k || !self.rate_ok(b - bj, k - kj, j > 0, true) {
                     continue;
                 }
                 let cand = (n + 1, s - k.abs_diff(b) as i64);
@@ -146,20 +216,9 @@ impl BeatSync {
                 }
             }
         }
-        // The end: back onto the last frame where the rate allows, else (free end, a beat
-        // met late) on at rate 1 behind it.
-        let end_of = |&(b, k): &(usize, usize)| {
-            if self.rate_ok(last - b, last - k) {
-                Some((last, last))
-            } else if free_end && k <= b {
-                Some((last, last - (b - k)))
-            } else {
-                None
-            }
-        };
         let Some((i, end)) = (0..nodes.len())
             .filter_map(|i| {
-                let end = end_of(&nodes[i])?;
+                let end = self.end_after(nodes[i], i > 0, last, free_end)?;
                 let (n, s) = best[i]?;
                 Some(((n, s - (last - end.1) as i64), i, end))
             })
@@ -175,14 +234,45 @@ impl BeatSync {
             knots.push(nodes[i]);
         }
         knots.reverse();
-        TimeMap { knots }
+        TimeMap {
+            knots,
+            accent: self.accent,
+        }
     }
 
-    /// Whether `out` output frames can show `src` source frames: the bump's peak rate,
-    /// 1 + 2 (src - out) / out, within the bounds.
-    fn rate_ok(&self, out: usize, src: usize) -> bool {
-        let peak = 1.0 + 2.0 * (src as f64 - out as f64) / out as f64;
-        peak <= self.max_rate && peak * self.max_rate >= 1.0
+    /// The end knot after knot `(b, k)` on a map whose last output frame is `last`: back
+    /// onto the last frame where the rate allows, else (with `free_end`, a beat met late)
+    /// on at rate 1 behind it.
+    fn end_after(
+        &self,
+        (b, k): (usize, usize),
+        beat: bool,
+        last: usize,
+        free_end: bool,
+    ) -> Option<(usize, usize)> {
+        if self.rate_ok(last - b, last - k, beat, false) {
+            Some((last, last))
+        } else if free_end && k <= b && self.rate_ok(last - b, last - b, beat, false) {
+            Some((last, last - (b - k)))
+        } else {
+            None
+        }
+    }
+
+    /// Whether `out` output frames can show `src` source frames, between knots that are met
+    /// beats or not, with the rate inside the bounds throughout.
+    fn rate_ok(&self, out: usize, src: usize, start_beat: bool, end_beat: bool) -> bool {
+        let accent = |beat: bool| if beat { self.accent } else { 0.0 };
+        let segment = Segment {
+            len: out as f64,
+            extra: src as f64 - out as f64,
+            accent_start: accent(start_beat),
+            accent_end: accent(end_beat),
+        };
+        (0..=RATE_SAMPLES).all(|i| {
+            let r = segment.rate(i as f64 / RATE_SAMPLES as f64);
+            r <= self.max_rate + 1e-12 && r * self.max_rate >= 1.0 - 1e-12
+        })
     }
 
     /// `poses` retimed onto `music_beats` (frame indices into `poses`).
@@ -322,10 +412,7 @@ mod tests {
 
     #[test]
     fn the_rate_never_leaves_its_bounds() {
-        let sync = BeatSync {
-            max_shift_frames: 6,
-            max_rate: 1.5,
-        };
+        let sync = UNACCENTED;
         // Meeting beat 20 at frame 15 would need a peak rate of 0 after (10 -> 12).
         let map = sync.map(&[12, 15, 40], &[10, 20, 40], 60);
         for t in 1..60 {
@@ -335,13 +422,20 @@ mod tests {
                 "rate {rate} at {t}"
             );
         }
-        // The rate is 1 on both sides of a knot.
+        // Without an accent the rate is 1 on both sides of a knot.
         assert!((map.source(11) - map.source(10) - 1.0).abs() < 0.05);
         assert!((map.source(10) - map.source(9) - 1.0).abs() < 0.05);
         assert_eq!(map.source(0), 0.0);
         assert_eq!(map.source(59), 59.0);
         assert_eq!(map.matched(), 2);
     }
+
+    /// Beat sync without the accent: the map's knots alone.
+    const UNACCENTED: BeatSync = BeatSync {
+        max_shift_frames: 6,
+        max_rate: 1.5,
+        accent: 0.0,
+    };
 
     /// The hop's frames after the played ones, and their kinematic beats from 80 on.
     fn played_beats(played: &[Pose], hop: &[Pose]) -> Vec<usize> {
@@ -355,7 +449,7 @@ mod tests {
         let beats: Vec<usize> = (0..7).map(|i| 10 + 20 * i).collect();
         // Dips 5 frames before each beat: meeting them delays the dance.
         let early = swinging(150, 20.0, 6.0);
-        let (hop, s) = BeatSync::default().apply_after(&early, &beats, 75);
+        let (hop, s) = UNACCENTED.apply_after(&early, &beats, 75);
         assert_eq!(hop.len(), 75, "the frames from 75 on");
         assert_eq!(
             hop[0], early[75],
@@ -368,7 +462,7 @@ mod tests {
         // After the last beat met, the hop plays on at rate 1, 5 frames behind.
         assert_eq!(hop[74], early[144]);
         // The whole-dance form keeps the last frame.
-        let (whole, _) = BeatSync::default().apply(&early, &beats);
+        let (whole, _) = UNACCENTED.apply(&early, &beats);
         assert_eq!(whole[149], early[149]);
     }
 
@@ -377,11 +471,63 @@ mod tests {
         let beats: Vec<usize> = (0..7).map(|i| 10 + 20 * i).collect();
         // Dips 3 frames after each beat: the map runs ahead and eases back by the end.
         let late = swinging(150, 20.0, 14.0);
-        let (hop, s) = BeatSync::default().apply_after(&late, &beats, 75);
+        let (hop, s) = UNACCENTED.apply_after(&late, &beats, 75);
         assert_eq!((s.matched, s.beats), (3, 3), "{s:?}");
         let after = beat_align_score(&[90, 110, 130], &played_beats(&late[..75], &hop));
         assert!(after > 0.9, "BAS of the met beats {after}");
         assert_eq!(hop[74], late[149]);
+    }
+
+    #[test]
+    fn a_segment_reaches_its_knot_at_the_rate_it_says() {
+        for (accent_start, accent_end) in [(0.0, 0.0), (0.2, 0.0), (0.0, 0.3), (0.25, 0.25)] {
+            let seg = Segment {
+                len: 14.0,
+                extra: -2.0,
+                accent_start,
+                accent_end,
+            };
+            assert!(seg.source(0.0).abs() < 1e-12);
+            assert!((seg.source(14.0) - 12.0).abs() < 1e-12);
+            for i in 1..100 {
+                let u = i as f64 / 100.0;
+                let x = 14.0 * u;
+                let slope = (seg.source(x + 1e-6) - seg.source(x - 1e-6)) / 2e-6;
+                assert!((slope - seg.rate(u)).abs() < 1e-6, "u {u}");
+            }
+            assert!((seg.rate(0.0) - (1.0 - accent_start)).abs() < 1e-12);
+            assert!((seg.rate(1.0) - (1.0 - accent_end)).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn an_accent_slows_the_dance_at_the_beats_it_met_and_nowhere_else() {
+        let beats: Vec<usize> = (0..10).map(|i| 10 + 20 * i).collect();
+        let late = swinging(210, 20.0, 14.0);
+        let sync = BeatSync {
+            accent: 0.2,
+            ..BeatSync::default()
+        };
+        let map = sync.map(&kin(&late), &beats, late.len());
+        assert!(map.matched() >= 8);
+        for &(b, _) in &map.knots[1..map.knots.len() - 1] {
+            let rate = map.source(b + 1) - map.source(b - 1);
+            assert!(
+                (rate / 2.0 - 0.8).abs() < 0.05,
+                "rate {rate} / 2 at beat {b}"
+            );
+        }
+        assert!(
+            (map.source(1) - map.source(0) - 1.0).abs() < 0.05,
+            "not at the start"
+        );
+        for t in 1..210 {
+            let rate = map.source(t) - map.source(t - 1);
+            assert!(
+                (1.0 / 1.5 - 1e-9..=1.5 + 1e-9).contains(&rate),
+                "rate {rate} at {t}"
+            );
+        }
     }
 
     #[test]

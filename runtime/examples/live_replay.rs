@@ -12,7 +12,7 @@
 
 use anyhow::Context;
 use pamd::eval::bas::{BeatAlignment, beat_alignment};
-use pamd::features::{BEAT, Extractor, SAMPLE_RATE, StreamingExtractor, events};
+use pamd::features::{BEAT, Extractor, SAMPLE_RATE, events};
 use pamd::live::hop_maker::HopMaker;
 use pamd::live::replay::replay;
 use pamd::live::{LiveConfig, LiveMode};
@@ -106,15 +106,6 @@ fn main() -> anyhow::Result<()> {
         let (off_dance, off_synced, off_pfc) =
             offline(&dir, &samples, seed, (!no_sync).then_some(sync))?;
         let off = score(&off_dance, &beats);
-        let streamed = {
-            let mut x = StreamingExtractor::new(Default::default());
-            let mut rows = Vec::new();
-            for c in samples.chunks(pamd::features::HOP) {
-                x.push(c, &mut rows)?;
-            }
-            x.finish(&mut rows)?;
-            events(&rows, BEAT.start)
-        };
         let name = path
             .file_stem()
             .map_or(String::new(), |n| n.to_string_lossy().into());
@@ -144,7 +135,7 @@ fn main() -> anyhow::Result<()> {
             let live = replay(&samples, &mut maker, config)
                 .with_context(|| format!("replaying {}", path.display()))?;
             let s = score(&live.dance, &beats);
-            let own = score(&live.dance, &streamed);
+            let own = score(&live.dance, &live.beats);
             row += &format!(
                 " {:.3} − {:.3} = {:+.3} | {:.0}% | {}/{} | {:.3} − {:.3} |",
                 s.score,

@@ -270,7 +270,7 @@ mod tests {
             stream.push(chunk, &mut rows).expect("push");
         }
         stream.finish(&mut rows).expect("finish");
-        let marked = super::super::events(&rows, BEAT.start);
+        let marked = crate::features::events(&rows, BEAT.start);
         let expected: Vec<usize> = stream
             .tracker()
             .beats()

@@ -30,8 +30,6 @@ pub enum HopError {
 pub struct HopReport {
     /// Index of the hop's first frame (30 fps, from the music's start).
     pub start_frame: usize,
-    /// Frames the hop adds.
-    pub frames: usize,
     /// The plausibility monitor's counts (zero without one).
     pub verdict: WindowVerdict,
     /// Beat sync's counts (zero without it).
@@ -139,7 +137,6 @@ impl HopMaker {
         let from = if k == 0 { 0 } else { hop };
         let mut report = HopReport {
             start_frame: self.first_new_frame(k),
-            frames: window - from,
             ..HopReport::default()
         };
         if let Some(monitor) = &mut self.monitor {

@@ -7,6 +7,7 @@ use super::hop_maker::HopMaker;
 use super::hops::{HOP_SLOTS, Hop, HopBuffer, HopMessage};
 use super::plausibility::PlausibilityMonitor;
 use crate::audio::live::{LiveAudio, LiveEvent};
+use crate::beat::Bpm;
 use crate::features::StreamingExtractor;
 use crate::features::{FRAME_RATE, FeatureRow};
 use crate::motion::Pose;
@@ -119,6 +120,21 @@ impl LiveStats {
             v => Some(v as f64 / 100.0),
         }
     }
+
+    /// The beat period of the published tempo, frames.
+    pub fn beat_period_frames(&self) -> Option<f64> {
+        period_frames(self.tempo_centi_bpm.load(Ordering::Relaxed))
+    }
+}
+
+/// A tempo as [`LiveStats::tempo_centi_bpm`] holds it: BPM × 100, rounded.
+pub(crate) fn centi_bpm(bpm: Bpm) -> u64 {
+    (bpm.0 * 100.0).round() as u64
+}
+
+/// The beat period, frames, of a tempo held as [`centi_bpm`] gives it (0: none yet).
+pub(crate) fn period_frames(centi_bpm: u64) -> Option<f64> {
+    (centi_bpm > 0).then(|| 60.0 / (centi_bpm as f64 / 100.0) * FRAME_RATE)
 }
 
 /// The running threads and the output side.
@@ -147,7 +163,7 @@ impl LivePipeline {
 }
 
 /// Feature rows the first lookahead window waits for: 2 s, enough for a first tempo.
-pub(crate) const FIRST_WINDOW_ROWS: usize = 60;
+const FIRST_WINDOW_ROWS: usize = 60;
 
 enum FeatureMessage {
     Rows(Vec<FeatureRow>),
@@ -233,7 +249,7 @@ fn features_thread(
         if let Some(bpm) = tracker.tempo() {
             stats
                 .tempo_centi_bpm
-                .store((bpm.0 * 100.0).round() as u64, Ordering::Relaxed);
+                .store(centi_bpm(bpm), Ordering::Relaxed);
         }
         beats = tracker.beats().len();
         stats.beats.store(beats as u64, Ordering::Relaxed);
@@ -299,7 +315,7 @@ impl Generation {
             // `lead_s` before its first new frame is due, on the rows heard by then (the
             // features run 1.87 s behind the audio), once there are enough for a tempo.
             loop {
-                let wait = match lookahead_wait(
+                let wait = match window_wait(
                     self.config,
                     rows.len(),
                     all_rows,
@@ -328,7 +344,7 @@ impl Generation {
                 return;
             }
             let began = Instant::now();
-            let period = self.stats.tempo().map(|bpm| 60.0 / bpm * FRAME_RATE);
+            let period = self.stats.beat_period_frames();
             let mut angles = self.recycle.try_recv().unwrap_or_default();
             let report = match self.maker.make(&rows, period, &mut self.dance, &mut angles) {
                 Ok(r) => r,
@@ -370,7 +386,7 @@ impl Generation {
 /// How long the generation thread waits for more rows before it starts a window, seconds,
 /// or `None` to start now: with `heard` rows of the `needed`, the audio `ended` or not, the
 /// window's first new frame due at `due_s` and the music at `now_s`.
-pub(crate) fn lookahead_wait(
+pub(crate) fn window_wait(
     config: LiveConfig,
     heard: usize,
     needed: usize,

@@ -4,8 +4,10 @@
 //! generation keeps up, made as fast as the model runs and the same on every run.
 
 use super::hop_maker::{HopError, HopMaker};
-use super::pipeline::{LiveConfig, lookahead_wait};
-use crate::features::{FRAME_RATE, FeatureError, FeatureRow, HOP, SAMPLE_RATE, StreamingExtractor};
+use super::pipeline::{LiveConfig, centi_bpm, period_frames, window_wait};
+use crate::features::{
+    BEAT, FRAME_RATE, FeatureError, FeatureRow, HOP, SAMPLE_RATE, StreamingExtractor, events,
+};
 use crate::motion::Pose;
 use crate::motion::beat_sync::Synced;
 
@@ -36,13 +38,15 @@ pub struct Replayed {
     pub started_s: Vec<f64>,
     /// Beat sync's counts over all hops.
     pub synced: Synced,
+    /// The streamed beat column over the whole song, frames: the beats the hops heard.
+    pub beats: Vec<usize>,
 }
 
 /// What the features thread had published after each audio chunk.
 struct Heard {
     /// Rows emitted.
     rows: usize,
-    /// The tracker's beat period, frames, as the status counters round it.
+    /// The tracker's beat period, frames, as the status counters publish it.
     period: Option<f64>,
 }
 
@@ -62,7 +66,7 @@ pub fn replay(
     let period = |x: &StreamingExtractor| {
         x.tracker()
             .tempo()
-            .map(|bpm| 60.0 / ((bpm.0 * 100.0).round() / 100.0) * FRAME_RATE)
+            .and_then(|b| period_frames(centi_bpm(b)))
     };
     for chunk in samples.chunks(HOP) {
         extractor.push(chunk, &mut rows)?;
@@ -78,7 +82,10 @@ pub fn replay(
         period: period(&extractor),
     };
     let chunk_s = HOP as f64 / f64::from(SAMPLE_RATE);
-    let mut out = Replayed::default();
+    let mut out = Replayed {
+        beats: events(&rows, BEAT.start),
+        ..Replayed::default()
+    };
     // State c: c chunks delivered, at music time c · chunk_s; the last state has the
     // stream finished.
     let mut c = 0;
@@ -92,7 +99,7 @@ pub fn replay(
         // start just before then.
         while c < end {
             let next_s = (c + 1) as f64 * chunk_s - 1e-9;
-            match lookahead_wait(config, heard[c].rows, needed, false, due_s, next_s) {
+            match window_wait(config, heard[c].rows, needed, false, due_s, next_s) {
                 None => break,
                 Some(_) => c += 1,
             }

@@ -4,7 +4,7 @@
 //! song's offline beat track.
 //!
 //!     cargo run --release -p pamd --example live_replay -- [--seconds S] [--seed N]
-//!         [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] SONG...
+//!         [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] SONG...
 //!
 //! Columns: BAS − chance of the generated human dance (before retargeting), offline's PFC,
 //! the BAS ratio live ÷ offline, the beats beat sync met, and the live dance's BAS against
@@ -78,6 +78,7 @@ fn main() -> anyhow::Result<()> {
                 sync.max_rate = args.next().context("--beat-sync-rate R")?.parse()?
             }
             "--no-beat-sync" => no_sync = true,
+            "--beat-sync-open-loop" => sync.closed_loop = false,
             "--beat-sync-accent" => {
                 sync.accent = args.next().context("--beat-sync-accent A")?.parse()?;
             }
@@ -89,7 +90,7 @@ fn main() -> anyhow::Result<()> {
     }
     anyhow::ensure!(
         !songs.is_empty(),
-        "usage: live_replay [--seconds S] [--seed N] [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] SONG..."
+        "usage: live_replay [--seconds S] [--seed N] [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] SONG..."
     );
     let dir = std::env::var_os("PAMD_MODEL")
         .map(PathBuf::from)

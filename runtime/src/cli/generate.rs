@@ -59,6 +59,10 @@ pub struct GenerateArgs {
     /// Beat sync: how much slower the dance plays at a beat it met than around it, 0 to 0.5.
     #[arg(long, value_name = "SHARE", default_value_t = BeatSync::default().accent)]
     beat_sync_accent: f64,
+    /// Beat sync: match beats once, without measuring where the retimed speed minima land
+    /// and nudging the knots that missed.
+    #[arg(long)]
+    beat_sync_open_loop: bool,
 }
 
 /// Runs `pamd generate`.
@@ -166,6 +170,7 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
             max_shift_frames: args.beat_sync_shift,
             max_rate: args.beat_sync_rate,
             accent: args.beat_sync_accent,
+            closed_loop: !args.beat_sync_open_loop,
         };
         let (synced, s) = sync.apply_motion(&dance.motion, &beats);
         eprintln!(

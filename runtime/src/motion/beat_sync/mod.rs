@@ -8,6 +8,8 @@
 //! ([`BeatSync::apply_after`]) keeps its first and may end behind its last, since the next
 //! window is inpainted from the frames as played.
 
+mod refine;
+
 use super::fk::joint_positions;
 use super::pose::{Motion, Pose};
 use super::resample::interpolate;
@@ -25,6 +27,9 @@ pub struct BeatSync {
     /// the rate (0: not at all): a slight hold on the beat, which deepens the speed minimum
     /// there instead of leaving the smoothing to find one between beats.
     pub accent: f64,
+    /// Whether knots are nudged or dropped where the speed minima they leave land off the
+    /// beat (the `refine` module).
+    pub closed_loop: bool,
 }
 
 impl Default for BeatSync {
@@ -35,6 +40,7 @@ impl Default for BeatSync {
             max_shift_frames: 6,
             max_rate: 1.5,
             accent: DEFAULT_ACCENT,
+            closed_loop: true,
         }
     }
 }
@@ -328,7 +334,10 @@ impl BeatSync {
     ) -> (TimeMap, Synced) {
         let positions: Vec<_> = poses.iter().map(joint_positions).collect();
         let motion_beats = kinematic_beats(&positions);
-        let map = self.map_span(&motion_beats, music_beats, from, poses.len(), free_end);
+        let mut map = self.map_span(&motion_beats, music_beats, from, poses.len(), free_end);
+        if self.closed_loop {
+            self.refine(&mut map, &positions, music_beats, free_end);
+        }
         let synced = Synced {
             matched: map.matched(),
             beats: music_beats
@@ -435,6 +444,7 @@ mod tests {
         max_shift_frames: 6,
         max_rate: 1.5,
         accent: 0.0,
+        closed_loop: false,
     };
 
     /// The hop's frames after the played ones, and their kinematic beats from 80 on.
@@ -540,5 +550,58 @@ mod tests {
         let two = vec![Pose::standing(); 2];
         assert_eq!(sync.apply_after(&two, &[0], 1).0, two[1..]);
         assert!(sync.apply_after(&two, &[0], 2).0.is_empty());
+    }
+
+    #[test]
+    fn the_closed_loop_lands_more_minima_on_the_beats_within_the_same_bounds() {
+        // Dips every 23 frames against beats every 20: every pair needs its own shift, so
+        // the rate differs on the two sides of each knot and open-loop minima drift off.
+        let beats: Vec<usize> = (0..14).map(|i| 12 + 20 * i).collect();
+        let (mut open_total, mut closed_total) = (0.0, 0.0);
+        for phase in [0.0, 5.0, 11.0, 17.0] {
+            let dance = swinging(290, 23.0, phase);
+            let open = BeatSync {
+                closed_loop: false,
+                ..BeatSync::default()
+            };
+            let (a, _) = open.apply(&dance, &beats);
+            let (b, s) = BeatSync::default().apply(&dance, &beats);
+            let (open_bas, closed_bas) = (
+                beat_align_score(&beats, &kin(&a)),
+                beat_align_score(&beats, &kin(&b)),
+            );
+            assert!(
+                closed_bas >= open_bas - 1e-9,
+                "phase {phase}: {open_bas} -> {closed_bas}"
+            );
+            assert!(s.matched <= s.beats);
+            assert_eq!((b[0], b[289]), (dance[0], dance[289]));
+            let (map, _) = BeatSync::default().map_poses(&dance, &beats, 0, false);
+            for t in 1..290 {
+                let rate = map.source(t) - map.source(t - 1);
+                assert!(
+                    (1.0 / 1.5 - 1e-3..=1.5 + 1e-3).contains(&rate),
+                    "rate {rate} at {t}"
+                );
+            }
+            for &(b, k) in &map.knots {
+                assert!(b.abs_diff(k) <= 6, "knot ({b}, {k}) shifts too far");
+            }
+            open_total += open_bas;
+            closed_total += closed_bas;
+        }
+        assert!(
+            closed_total > open_total + 0.1,
+            "BAS summed over four phases: open {open_total}, closed {closed_total}"
+        );
+    }
+
+    #[test]
+    fn a_closed_loop_hop_still_starts_on_its_first_frame() {
+        let beats: Vec<usize> = (0..7).map(|i| 10 + 20 * i).collect();
+        let dance = swinging(150, 23.0, 3.0);
+        let (hop, _) = BeatSync::default().apply_after(&dance, &beats, 75);
+        assert_eq!(hop.len(), 75);
+        assert_eq!(hop[0], dance[75]);
     }
 }

@@ -1,0 +1,155 @@
+//! Closed-loop beat sync. A retimed dance's speed minimum can land a few frames off the beat
+//! its knot aimed it at: the rate differs on the knot's two sides, and the smoothing that
+//! finds the minima weighs both. Refinement measures where the minima land and nudges or
+//! drops knots while that raises BAS over the stretch each one shapes.
+
+use super::{BeatSync, TimeMap};
+use crate::eval::bas::{
+    SCORE_SIGMA_FRAMES, SMOOTH_SIGMA_FRAMES, gaussian_smooth, local_minima, mean_speed,
+};
+use crate::motion::skeleton::JOINTS;
+use glam::Vec3;
+
+/// Joint positions of one frame.
+pub(super) type Points = [Vec3; JOINTS];
+
+/// The farthest a knot's output frame moves from where matching put it, frames.
+const NUDGE_FRAMES: usize = 3;
+
+/// Passes over the knots; each keeps only moves that raise the score.
+const PASSES: usize = 3;
+
+/// Output frames scored past a knot's neighbours: the smoothing kernel's radius (4σ) and
+/// some, so the minima in the scored stretch are the whole dance's.
+const MARGIN: usize = 4 * SMOOTH_SIGMA_FRAMES as usize + 4;
+
+/// Scores below this difference are ties, kept as they were.
+const TIE: f64 = 1e-9;
+
+impl BeatSync {
+    /// Nudge each met beat's output frame by up to [`NUDGE_FRAMES`], or drop the knot, where
+    /// that raises BAS against `music_beats` between its neighbours, measured on the
+    /// retimed dance's joint positions (`source`, one per source frame). Frames before the
+    /// first knot are shown as they are. The rate bounds and the shift limit still hold.
+    pub(super) fn refine(
+        &self,
+        map: &mut TimeMap,
+        source: &[Points],
+        music_beats: &[usize],
+        free_end: bool,
+    ) {
+        let last = source.len().saturating_sub(1);
+        for _ in 0..PASSES {
+            let mut changed = false;
+            let mut i = 1;
+            while i + 1 < map.knots.len() {
+                let (lo, hi) = (map.knots[i - 1].0, map.knots[i + 1].0);
+                let mut best = (local_score(map, source, music_beats, lo, hi), None);
+                for candidate in self.moves(map, i, last, free_end) {
+                    let score = local_score(&candidate, source, music_beats, lo, hi);
+                    if score > best.0 + TIE {
+                        best = (score, Some(candidate));
+                    }
+                }
+                match best.1 {
+                    Some(better) => {
+                        let dropped = better.knots.len() < map.knots.len();
+                        *map = better;
+                        changed = true;
+                        if !dropped {
+                            i += 1;
+                        }
+                    }
+                    None => i += 1,
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+    }
+
+    /// The maps with knot `i` nudged or dropped that keep the rate bounds and shift limit.
+    fn moves(&self, map: &TimeMap, i: usize, last: usize, free_end: bool) -> Vec<TimeMap> {
+        let knots = &map.knots;
+        let ((b0, k0), (b, k)) = (knots[i - 1], knots[i]);
+        let first_is_beat = i > 1;
+        let next_is_end = i + 2 == knots.len();
+        let with = |middle: Option<(usize, usize)>| -> Option<TimeMap> {
+            let mut out = knots[..i].to_vec();
+            let prev = match middle {
+                Some(knot) => {
+                    out.push(knot);
+                    (knot, true)
+                }
+                None => (knots[i - 1], first_is_beat),
+            };
+            if next_is_end {
+                out.push(self.end_after(prev.0, prev.1, last, free_end)?);
+            } else {
+                let ((b1, k1), (bn, kn)) = (prev.0, knots[i + 1]);
+                if bn <= b1 || !self.rate_ok(bn - b1, kn - k1, prev.1, true) {
+                    return None;
+                }
+                out.extend_from_slice(&knots[i + 1..]);
+            }
+            Some(TimeMap {
+                knots: out,
+                accent: map.accent,
+            })
+        };
+        let mut moves: Vec<TimeMap> = (b.saturating_sub(NUDGE_FRAMES)..=b + NUDGE_FRAMES)
+            .filter(|&to| to != b && to > b0 && to.abs_diff(k) <= self.max_shift_frames)
+            .filter(|&to| self.rate_ok(to - b0, k - k0, first_is_beat, true))
+            .filter_map(|to| with(Some((to, k))))
+            .collect();
+        moves.extend(with(None));
+        moves
+    }
+}
+
+/// BAS summed over the music beats in output frames `lo..=hi`, against the speed minima of
+/// the retimed dance around them.
+fn local_score(
+    map: &TimeMap,
+    source: &[Points],
+    music_beats: &[usize],
+    lo: usize,
+    hi: usize,
+) -> f64 {
+    let Some(last) = source.len().checked_sub(1) else {
+        return 0.0;
+    };
+    let start = lo.saturating_sub(MARGIN);
+    let end = (hi + MARGIN).min(last);
+    let (first, _) = map.outputs();
+    let points: Vec<Points> = (start..=end)
+        .map(|t| {
+            if t < first {
+                return source[t];
+            }
+            let at = map.source(t).clamp(0.0, last as f64);
+            let f = at.floor() as usize;
+            let frac = (at - f as f64) as f32;
+            let next = source[(f + 1).min(last)];
+            std::array::from_fn(|j| source[f][j].lerp(next[j], frac))
+        })
+        .collect();
+    let minima: Vec<usize> =
+        local_minima(&gaussian_smooth(&mean_speed(&points), SMOOTH_SIGMA_FRAMES))
+            .into_iter()
+            .map(|m| m + start)
+            .collect();
+    let two_sigma2 = 2.0 * SCORE_SIGMA_FRAMES * SCORE_SIGMA_FRAMES;
+    music_beats
+        .iter()
+        .filter(|&&b| b >= lo && b <= hi)
+        .map(|&b| {
+            let d = minima
+                .iter()
+                .map(|&m| m.abs_diff(b) as f64)
+                .fold(f64::INFINITY, f64::min);
+            (-d * d / two_sigma2).exp()
+        })
+        .sum()
+}

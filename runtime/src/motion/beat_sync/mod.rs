@@ -6,7 +6,9 @@
 //! minimum of the smoothed speed by more than the move). The rate stays within
 //! [1 / max_rate, max_rate]. A whole dance keeps its first and last frames; a live hop
 //! ([`BeatSync::apply_after`]) keeps its first and may end behind its last, since the next
-//! window is inpainted from the frames as played.
+//! window is inpainted from the frames as played. The smoothed minimum still drifts a frame
+//! or more where the rate differs on a knot's two sides, so the matched knots are then
+//! nudged or dropped by measuring where the minima land ([`refine`]).
 
 mod refine;
 

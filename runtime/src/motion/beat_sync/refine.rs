@@ -5,7 +5,7 @@
 
 use super::{BeatSync, TimeMap};
 use crate::eval::bas::{
-    SCORE_SIGMA_FRAMES, SMOOTH_SIGMA_FRAMES, gaussian_smooth, local_minima, mean_speed,
+    SMOOTH_SIGMA_FRAMES, beat_align_score, gaussian_smooth, local_minima, mean_speed,
 };
 use crate::motion::skeleton::JOINTS;
 use glam::Vec3;
@@ -140,16 +140,10 @@ fn local_score(
             .into_iter()
             .map(|m| m + start)
             .collect();
-    let two_sigma2 = 2.0 * SCORE_SIGMA_FRAMES * SCORE_SIGMA_FRAMES;
-    music_beats
+    let beats: Vec<usize> = music_beats
         .iter()
-        .filter(|&&b| b >= lo && b <= hi)
-        .map(|&b| {
-            let d = minima
-                .iter()
-                .map(|&m| m.abs_diff(b) as f64)
-                .fold(f64::INFINITY, f64::min);
-            (-d * d / two_sigma2).exp()
-        })
-        .sum()
+        .copied()
+        .filter(|&b| b >= lo && b <= hi)
+        .collect();
+    beat_align_score(&beats, &minima) * beats.len() as f64
 }

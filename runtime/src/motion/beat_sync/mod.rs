@@ -130,6 +130,14 @@ impl TimeMap {
         }
     }
 
+    /// The source frame shown at output frame `t` of a dance whose last frame is `last`, as
+    /// the whole frame before it and the fraction of the way to the next (clamped to the dance).
+    fn source_frame(&self, t: usize, last: usize) -> (usize, f32) {
+        let at = self.source(t).clamp(0.0, last as f64);
+        let k = at.floor() as usize;
+        (k, (at - k as f64) as f32)
+    }
+
     /// The segment from knot `i` to knot `i + 1`.
     fn segment(&self, i: usize) -> Segment {
         let ((b0, k0), (b1, k1)) = (self.knots[i], self.knots[i + 1]);
@@ -360,9 +368,7 @@ pub fn retime(poses: &[Pose], map: &TimeMap) -> Vec<Pose> {
     let (first, end) = map.outputs();
     (first..=end.min(last))
         .map(|t| {
-            let at = map.source(t).clamp(0.0, last as f64);
-            let k = at.floor() as usize;
-            let frac = (at - k as f64) as f32;
+            let (k, frac) = map.source_frame(t, last);
             if k >= last || frac == 0.0 {
                 poses[k.min(last)]
             } else {

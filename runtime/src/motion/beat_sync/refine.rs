@@ -128,9 +128,7 @@ fn local_score(
             if t < first {
                 return source[t];
             }
-            let at = map.source(t).clamp(0.0, last as f64);
-            let f = at.floor() as usize;
-            let frac = (at - f as f64) as f32;
+            let (f, frac) = map.source_frame(t, last);
             let next = source[(f + 1).min(last)];
             std::array::from_fn(|j| source[f][j].lerp(next[j], frac))
         })

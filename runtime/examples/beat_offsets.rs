@@ -2,13 +2,15 @@
 //! streaming extractor's causal tracker writes, beside the offline beat track's, over the
 //! first 60 s. Beat sync aligns a live hop to the first and the score to the second.
 //!
-//!     cargo run --release -p pamd --example beat_offsets -- SONG...
+//!     cargo run --release -p pamd --example beat_offsets -- [--octave kick] SONG...
 //!
+//! `--octave kick` picks the streamed tempo's octave by the kick band instead of the
+//! offline tempogram (the default; see `pamd::beat::tempo::Octave`).
 //! For each song: both beat counts, and for each streamed beat after 5 s the offset in frames
 //! to the nearest offline beat (median, 10th and 90th percentile, share within 3 frames).
 
 use pamd::audio::load_mono;
-use pamd::beat::TrackerConfig;
+use pamd::beat::{Octave, TrackerConfig};
 use pamd::features::{BEAT, Extractor, HOP, SAMPLE_RATE, StreamingExtractor, events};
 
 const SECONDS: usize = 60;
@@ -23,8 +25,20 @@ fn beat_frames(rows: &[pamd::features::FeatureRow]) -> Vec<i64> {
 }
 
 fn main() -> anyhow::Result<()> {
-    let songs: Vec<String> = std::env::args().skip(1).collect();
-    anyhow::ensure!(!songs.is_empty(), "usage: beat_offsets SONG...");
+    let mut songs: Vec<String> = std::env::args().skip(1).collect();
+    let mut config = TrackerConfig::default();
+    if let Some(i) = songs.iter().position(|a| a == "--octave") {
+        anyhow::ensure!(
+            songs.get(i + 1).map(String::as_str) == Some("kick"),
+            "--octave takes `kick`"
+        );
+        config.tempo.octave = Octave::KickBand;
+        songs.drain(i..i + 2);
+    }
+    anyhow::ensure!(
+        !songs.is_empty(),
+        "usage: beat_offsets [--octave kick] SONG..."
+    );
     println!(
         "| song | offline beats | streamed beats | median offset | p10 / p90 | within 3 frames |"
     );
@@ -33,7 +47,7 @@ fn main() -> anyhow::Result<()> {
         let audio = load_mono(std::path::Path::new(path), SAMPLE_RATE)?;
         let audio = &audio[..audio.len().min(SAMPLE_RATE as usize * SECONDS)];
         let offline = beat_frames(&Extractor::new().offline(audio)?.rows);
-        let mut stream = StreamingExtractor::new(TrackerConfig::default());
+        let mut stream = StreamingExtractor::new(config);
         let mut rows = Vec::new();
         for chunk in audio.chunks(HOP) {
             stream.push(chunk, &mut rows)?;

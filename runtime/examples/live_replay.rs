@@ -4,13 +4,16 @@
 //! song's offline beat track.
 //!
 //!     cargo run --release -p pamd --example live_replay -- [--seconds S] [--seed N]
-//!         [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] SONG...
+//!         [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] SONG...
 //!
 //! Columns: BAS − chance of the generated human dance (before retargeting), offline's PFC,
 //! the BAS ratio live ÷ offline, the beats beat sync met, and the live dance's BAS against
 //! the streamed beat column it was synced to. The model is `PAMD_MODEL` or the shipped one.
+//! `--octave kick` has the streaming tracker pick its tempo's octave by the kick band
+//! instead of the offline tempogram (`pamd::beat::Octave`).
 
 use anyhow::Context;
+use pamd::beat::{Octave, TrackerConfig};
 use pamd::eval::bas::{BeatAlignment, beat_alignment};
 use pamd::features::{BEAT, Extractor, SAMPLE_RATE, events};
 use pamd::live::hop_maker::HopMaker;
@@ -68,6 +71,7 @@ fn main() -> anyhow::Result<()> {
     let mut seed = 0u64;
     let mut sync = BeatSync::default();
     let mut no_sync = false;
+    let mut tracker = TrackerConfig::default();
     let mut songs = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
@@ -79,6 +83,13 @@ fn main() -> anyhow::Result<()> {
             }
             "--no-beat-sync" => no_sync = true,
             "--beat-sync-open-loop" => sync.closed_loop = false,
+            "--octave" => {
+                anyhow::ensure!(
+                    args.next().as_deref() == Some("kick"),
+                    "--octave takes `kick`"
+                );
+                tracker.tempo.octave = Octave::KickBand;
+            }
             "--beat-sync-accent" => {
                 sync.accent = args.next().context("--beat-sync-accent A")?.parse()?;
             }
@@ -90,7 +101,7 @@ fn main() -> anyhow::Result<()> {
     }
     anyhow::ensure!(
         !songs.is_empty(),
-        "usage: live_replay [--seconds S] [--seed N] [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] SONG..."
+        "usage: live_replay [--seconds S] [--seed N] [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] SONG..."
     );
     let dir = std::env::var_os("PAMD_MODEL")
         .map(PathBuf::from)
@@ -123,6 +134,7 @@ fn main() -> anyhow::Result<()> {
             let config = LiveConfig {
                 mode,
                 beat_sync: (!no_sync).then_some(sync),
+                tracker,
                 ..LiveConfig::default()
             };
             let windows = ModelWindows::load(&dir, Threads(1), seed)?;

@@ -7,8 +7,8 @@ mod common;
 use std::path::Path;
 
 use pamd::audio::{FEATURE_RATE, load_mono};
-use pamd::beat::TrackerConfig;
-use pamd::features::{HOP, StreamingExtractor};
+use pamd::beat::{Octave, TrackerConfig};
+use pamd::features::{BEAT, Extractor, FRAME_RATE, HOP, StreamingExtractor};
 
 /// Grooves in styles and tempi across the range (tests/python/beat_eval.py scores ten).
 const GROOVES: [(&str, u32); 3] = [("SoftRock", 84), ("Twist", 126), ("Trance", 138)];
@@ -106,6 +106,16 @@ fn f_measure(reference: &[f64], estimated: &[f64], window: f64) -> f64 {
     }
 }
 
+/// The median gap between `beats`, seconds.
+fn median_gap(beats: &[f64]) -> f64 {
+    let mut d: Vec<f64> = beats.windows(2).map(|w| w[1] - w[0]).collect();
+    d.sort_by(f64::total_cmp);
+    d.get(d.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// With [`Octave::KickBand`] the tracker finds the played beats (the MIDI file's); with the
+/// default [`Octave::Offline`] it finds the offline beat track's, whose tempo on SoftRock
+/// is the played one doubled.
 #[test]
 fn online_tracker_f_measure_on_mma_grooves() {
     if !common::groove_tools("online_tracker_f_measure_on_mma_grooves") {
@@ -129,44 +139,76 @@ fn online_tracker_f_measure_on_mma_grooves() {
             .take_while(|&t| t < end)
             .filter(|&t| t >= 4.0)
             .collect();
-        let mut stream = StreamingExtractor::new(TrackerConfig::default());
-        let mut rows = Vec::new();
-        for chunk in audio.chunks(HOP) {
-            stream.push(chunk, &mut rows).expect("push");
-        }
-        stream.finish(&mut rows).expect("finish");
-        let tracker = stream.tracker();
-        let beats: Vec<f64> = tracker
-            .beats()
-            .iter()
-            .map(|b| b.time.0)
-            .filter(|&t| t >= 4.0)
-            .collect();
+        let mut kick_band = TrackerConfig::default();
+        kick_band.tempo.octave = Octave::KickBand;
+        let (beats, rows, to_confident) = stream(&audio, kick_band);
         let f = f_measure(&truth, &beats, 0.07);
-        let ibi = {
-            let mut d: Vec<f64> = beats.windows(2).map(|w| w[1] - w[0]).collect();
-            d.sort_by(f64::total_cmp);
-            d.get(d.len() / 2).copied().unwrap_or(f64::NAN)
-        };
-        let ratio = period / ibi;
+        let ratio = period / median_gap(&beats);
         let octave = (ratio - 2.0).abs() < 0.16 || (ratio - 0.5).abs() < 0.04;
         println!(
-            "{style:>9} {bpm:>3} BPM: F = {f:.3} ({} beats vs {} true after 4 s), tempo ratio {ratio:.3}{}, first confident beat {:.2} s after music start",
+            "{style:>9} {bpm:>3} BPM: F = {f:.3} ({} beats vs {} true after 4 s), tempo ratio {ratio:.3}{}, first confident beat {to_confident:.2} s after music start",
             beats.len(),
             truth.len(),
             if octave { " (octave error)" } else { "" },
-            tracker.time_to_confident_beat().map_or(f64::NAN, |s| s.0)
         );
         if f < 0.85 || octave {
             failures.push(format!("{style} {bpm}: F = {f:.3}, tempo ratio {ratio:.3}"));
         }
-        assert_eq!(rows.len(), 1 + audio.len() / HOP, "{style}: streamed rows");
+        assert_eq!(rows, 1 + audio.len() / HOP, "{style}: streamed rows");
+
+        // The default octave against the offline beat track, once a tempogram window
+        // (8 s) and the switch after it have passed. The offline track marks the envelope's
+        // peaks, which the tracker's beat times precede by the onset lag; its frames are
+        // whole, so its median gap is within half a frame of the period. F >= 0.75 is
+        // above the 0.67 that every other beat would score, below the tracker-to-MIDI 0.85:
+        // the offline track is not the truth, it wanders on Trance by itself.
+        let lag = TrackerConfig::default().onset_lag_frames;
+        let offline: Vec<f64> = Extractor::new()
+            .offline(&audio)
+            .expect("offline features")
+            .events(BEAT.start)
+            .into_iter()
+            .map(|f| (f as f64 - lag) / FRAME_RATE)
+            .filter(|&t| t >= 12.0)
+            .collect();
+        let (beats, _, _) = stream(&audio, TrackerConfig::default());
+        let beats: Vec<f64> = beats.into_iter().filter(|&t| t >= 12.0).collect();
+        let ratio = median_gap(&offline) / median_gap(&beats);
+        let f = f_measure(&offline, &beats, 0.07);
+        println!(
+            "{style:>9} {bpm:>3} BPM, offline octave: F = {f:.3} against the offline beat track after 12 s, tempo ratio {ratio:.3}"
+        );
+        if f < 0.75 || (ratio - 1.0).abs() > 0.1 {
+            failures.push(format!(
+                "{style} {bpm} against offline: F = {f:.3}, tempo ratio {ratio:.3}"
+            ));
+        }
     }
     let _ = std::fs::remove_dir_all(&dir);
     assert!(
         failures.is_empty(),
-        "below F 0.85 or octave errors: {failures:?}"
+        "below F 0.85 (0.75 against offline) or octave errors: {failures:?}"
     );
+}
+
+/// Streams `audio` through a tracker made with `config`: its beats after 4 s, the feature
+/// rows streamed, and seconds from the music's start to the first confident beat.
+fn stream(audio: &[f32], config: TrackerConfig) -> (Vec<f64>, usize, f64) {
+    let mut stream = StreamingExtractor::new(config);
+    let mut rows = Vec::new();
+    for chunk in audio.chunks(HOP) {
+        stream.push(chunk, &mut rows).expect("push");
+    }
+    stream.finish(&mut rows).expect("finish");
+    let tracker = stream.tracker();
+    let beats = tracker
+        .beats()
+        .iter()
+        .map(|b| b.time.0)
+        .filter(|&t| t >= 4.0)
+        .collect();
+    let to_confident = tracker.time_to_confident_beat().map_or(f64::NAN, |s| s.0);
+    (beats, rows.len(), to_confident)
 }
 
 /// A thrash-style pattern synthesised here at the feature rate: a kick (a 60 Hz tone
@@ -201,23 +243,6 @@ fn kick_and_off_beat_snare(bpm: f64, seconds: f64) -> Vec<f32> {
     out
 }
 
-/// The beats after 4 s that the streaming tracker, made with `config`, finds in `audio`.
-fn tracked_beats(audio: &[f32], config: TrackerConfig) -> Vec<f64> {
-    let mut stream = StreamingExtractor::new(config);
-    let mut rows = Vec::new();
-    for chunk in audio.chunks(HOP) {
-        stream.push(chunk, &mut rows).expect("push");
-    }
-    stream.finish(&mut rows).expect("finish");
-    stream
-        .tracker()
-        .beats()
-        .iter()
-        .map(|b| b.time.0)
-        .filter(|&t| t >= 4.0)
-        .collect()
-}
-
 #[test]
 fn a_louder_off_beat_snare_does_not_pull_the_beat_off_the_kick() {
     let (bpm, seconds) = (150.0, 30.0);
@@ -229,7 +254,7 @@ fn a_louder_off_beat_snare_does_not_pull_the_beat_off_the_kick() {
         .filter(|&t| t >= 4.0)
         .collect();
     let snares: Vec<f64> = kicks.iter().map(|t| t + period / 2.0).collect();
-    let beats = tracked_beats(&audio, TrackerConfig::default());
+    let (beats, _, _) = stream(&audio, TrackerConfig::default());
     let (on_kick, on_snare) = (
         f_measure(&kicks, &beats, 0.07),
         f_measure(&snares, &beats, 0.07),
@@ -245,7 +270,7 @@ fn a_louder_off_beat_snare_does_not_pull_the_beat_off_the_kick() {
     // pattern is one the check must resolve.
     let mut full_only = TrackerConfig::default();
     full_only.phase.kick_lead = f64::INFINITY;
-    let beats = tracked_beats(&audio, full_only);
+    let (beats, _, _) = stream(&audio, full_only);
     let (on_kick, on_snare) = (
         f_measure(&kicks, &beats, 0.07),
         f_measure(&snares, &beats, 0.07),

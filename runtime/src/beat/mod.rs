@@ -18,7 +18,7 @@ pub mod units;
 
 pub use bands::BandOnsets;
 pub use phase::{BandEnvelopes, PhaseConfig, PhaseTracker};
-pub use tempo::{TempoConfig, TempoEstimate, TempoEstimator};
+pub use tempo::{Octave, TempoConfig, TempoEstimate, TempoEstimator};
 pub use units::{Bpm, Seconds};
 
 use std::collections::VecDeque;
@@ -253,8 +253,12 @@ mod tests {
 
     #[test]
     fn locks_onto_a_click_track_with_the_right_tempo_and_phase() {
+        // The kick band's octave: librosa's tempogram reads 170 BPM as 85 (its whole lags
+        // split the off-grid period), and the default follows it.
+        let mut config = TrackerConfig::default();
+        config.tempo.octave = tempo::Octave::KickBand;
         for bpm in [80.0, 120.0, 170.0] {
-            let mut tr = BeatTracker::default();
+            let mut tr = BeatTracker::new(config);
             for v in click_track(bpm, 20.0, 10.0) {
                 tr.push(BandOnsets::uniform(v));
             }

@@ -15,8 +15,28 @@
 //! takes the bass drum as the beat's evidence too). Its constants were checked by a sweep
 //! over tests/python/beat_eval.py's files (ratio 0.7-0.8, smoothing 0.01-0.05 alike);
 //! without the smoothing, single windows of the 72 BPM ballad double.
+//!
+//! Live mode wants the offline tracker's octave rather than the truest one: the model was
+//! trained on offline beat features, and beat sync aims the dance at the beats it is
+//! scored on. [`Octave::Offline`] therefore keeps a running mean of librosa's tempogram
+//! (the evidence [`crate::features::edge_tempo`] uses, one column per estimate) and, of the
+//! comb's period, its half and its double, keeps the one librosa's score ranks first.
 
 use super::units::Bpm;
+use crate::features::TEMPO_WINDOW_FRAMES;
+use crate::features::tempo::{TempogramColumn, tempo_score};
+
+/// How the tempo's octave (a period, its half or its double) is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Octave {
+    /// The comb's choice, doubled where the kick band pulses twice as fast: closest to the
+    /// played tempo on the mma grooves (tests/python/beat_eval.py).
+    KickBand,
+    /// The octave librosa's tempogram score prefers over the music so far, so live beats
+    /// agree with the offline beat track that training features and scores use; the kick
+    /// band's rule until a whole tempogram window has been heard.
+    Offline,
+}
 
 /// Tempo search settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,6 +63,8 @@ pub struct TempoConfig {
     /// estimate every 3 frames averages over ~150 frames (5 s), so one fill or break
     /// cannot flip the octave.
     pub low_acf_smoothing: f64,
+    /// How the octave is chosen.
+    pub octave: Octave,
 }
 
 impl Default for TempoConfig {
@@ -57,6 +79,7 @@ impl Default for TempoConfig {
             double_ratio: 0.8,
             double_min_acf: 0.3,
             low_acf_smoothing: 0.02,
+            octave: Octave::Offline,
         }
     }
 }
@@ -82,6 +105,10 @@ pub struct TempoEstimator {
     /// The kick band's latest autocorrelation, then its running mean.
     low_acf: Vec<f64>,
     low_mean: Vec<f64>,
+    /// librosa's tempogram over the last [`TEMPO_WINDOW_FRAMES`] at each estimate, summed.
+    tempogram: TempogramColumn,
+    tempogram_sum: Vec<f64>,
+    tempogram_columns: usize,
 }
 
 /// The normalised autocorrelation of `x` less its mean at lags `0..=max_lag` into `out`
@@ -125,6 +152,9 @@ impl TempoEstimator {
             centred: Vec::new(),
             low_acf: Vec::new(),
             low_mean: Vec::new(),
+            tempogram: TempogramColumn::new(TEMPO_WINDOW_FRAMES),
+            tempogram_sum: vec![0.0; TEMPO_WINDOW_FRAMES],
+            tempogram_columns: 0,
         }
     }
 
@@ -149,6 +179,7 @@ impl TempoEstimator {
         let max_period = 60.0 * self.frame_rate / c.min_bpm;
         let max_lag = (4.0 * max_period).ceil() as usize + 2;
         self.update_low_mean(low, max_lag);
+        self.add_tempogram_column(env);
         if env.len() < 2 * max_period as usize {
             return None;
         }
@@ -181,11 +212,45 @@ impl TempoEstimator {
         }
         let (_, mut est) = best.filter(|(s, _)| *s > 0.0)?;
         est.period_frames = self.refine(est.period_frames);
-        if self.low_pulses_twice_as_fast(est.period_frames) {
-            est.period_frames /= 2.0;
-        }
+        est.period_frames = match c.octave {
+            Octave::Offline if self.tempogram_columns > 0 => self.offline_octave(est.period_frames),
+            _ if self.low_pulses_twice_as_fast(est.period_frames) => est.period_frames / 2.0,
+            _ => est.period_frames,
+        };
         est.bpm = Bpm::from_period(est.period_frames, self.frame_rate);
         Some(est)
+    }
+
+    /// Adds the tempogram column of `env`'s last [`TEMPO_WINDOW_FRAMES`] to the running sum,
+    /// once there are that many (a part-filled window's column reads faster tempi).
+    fn add_tempogram_column(&mut self, env: &[f32]) {
+        if let Some(stretch) = env.get(env.len().wrapping_sub(TEMPO_WINDOW_FRAMES)..) {
+            self.tempogram
+                .add(stretch.iter().map(|&e| e as f64), &mut self.tempogram_sum);
+            self.tempogram_columns += 1;
+        }
+    }
+
+    /// Of `period`, its half and its double (those in range), the one whose mean tempogram
+    /// value, interpolated at that lag, librosa's score ranks first (its prior at
+    /// [`TempoConfig::prior_bpm`]). Scoring the nearest whole lags instead, as librosa's
+    /// own argmax does, lost the beat on DANCE_W_29 (`examples/live_replay`).
+    fn offline_octave(&self, period: f64) -> f64 {
+        let c = &self.config;
+        let n = self.tempogram_columns as f64;
+        let score = |p: f64| {
+            let bpm = Bpm::from_period(p, self.frame_rate).0;
+            let v = interpolate(&self.tempogram_sum, p) / n;
+            tempo_score(v.max(0.0), bpm, c.prior_bpm)
+        };
+        [period / 2.0, period, 2.0 * period]
+            .into_iter()
+            .filter(|&p| {
+                let bpm = Bpm::from_period(p, self.frame_rate).0;
+                p == period || (c.min_bpm..=c.max_bpm).contains(&bpm)
+            })
+            .max_by(|&a, &b| score(a).total_cmp(&score(b)))
+            .unwrap_or(period)
     }
 
     /// Folds the kick band's autocorrelation over this window into its running mean.
@@ -279,35 +344,100 @@ mod tests {
         assert!(est.estimate(&[1.0; 256], &[1.0; 256], None).is_none());
     }
 
-    /// Accents on every other beat of a 180 BPM pulse: the full band's comb prefers 90.
-    fn accented(period: f64, frames: usize) -> Vec<f32> {
+    const KICK_BAND: TempoConfig = TempoConfig {
+        octave: Octave::KickBand,
+        ..TEMPO_DEFAULTS
+    };
+    const TEMPO_DEFAULTS: TempoConfig = TempoConfig {
+        min_bpm: 60.0,
+        max_bpm: 200.0,
+        prior_bpm: 120.0,
+        prior_octaves: 1.0,
+        window_frames: 256,
+        stickiness: 0.15,
+        double_ratio: 0.8,
+        double_min_acf: 0.3,
+        low_acf_smoothing: 0.02,
+        octave: Octave::Offline,
+    };
+
+    #[test]
+    fn test_defaults_are_the_defaults() {
+        assert_eq!(TEMPO_DEFAULTS, TempoConfig::default());
+    }
+
+    /// Streams `env` through the estimator as the tracker does (the last 256 frames, every
+    /// third frame) and returns the last estimate.
+    fn streamed(config: TempoConfig, env: &[f32]) -> TempoEstimate {
+        let mut est = TempoEstimator::new(config, 30.0);
+        let mut last = None;
+        for end in (3..=env.len()).step_by(3) {
+            let w = &env[end.saturating_sub(256)..end];
+            last = est
+                .estimate(w, w, last.map(|e: TempoEstimate| e.period_frames))
+                .or(last);
+        }
+        last.unwrap()
+    }
+
+    #[test]
+    fn the_offline_octave_agrees_with_the_offline_tempo() {
+        // Pulses of period 9, 14, 12 and 22 frames, every other one at `soft`: on the first
+        // two the kick band's rule picks the other octave from librosa's.
+        for (k, (period, soft)) in [(9.0, 0.7), (14.0, 0.3), (12.0, 0.5), (22.0, 0.85)]
+            .into_iter()
+            .enumerate()
+        {
+            let env = alternating(period, soft, 900);
+            let offline = crate::features::edge_tempo(&env);
+            let live = streamed(TempoConfig::default(), &env).bpm.0;
+            let kick = streamed(KICK_BAND, &env).bpm.0;
+            assert!(
+                (live / offline - 1.0).abs() < 0.05,
+                "{period}, {soft}: live {live:.1} BPM against offline {offline:.1}"
+            );
+            if k < 2 {
+                assert!(
+                    (kick / offline - 1.0).abs() > 0.5,
+                    "{period}, {soft}: the kick band's octave {kick:.1} is offline's too"
+                );
+            }
+        }
+    }
+
+    /// Pulses every `period` frames, every other one at `soft` instead of 1.
+    fn alternating(period: f64, soft: f32, frames: usize) -> Vec<f32> {
         (0..frames)
             .map(|i| {
                 let beat = i as f64 / period;
-                if beat.fract() < 1.0 / period {
-                    if (beat as usize).is_multiple_of(2) {
-                        1.0
-                    } else {
-                        0.15
-                    }
-                } else {
-                    0.0
+                match (
+                    beat.fract() < 1.0 / period,
+                    (beat as usize).is_multiple_of(2),
+                ) {
+                    (false, _) => 0.0,
+                    (true, true) => 1.0,
+                    (true, false) => soft,
                 }
             })
             .collect()
+    }
+
+    /// Accents on every other beat of a 180 BPM pulse: the full band's comb prefers 90.
+    fn accented(period: f64, frames: usize) -> Vec<f32> {
+        alternating(period, 0.15, frames)
     }
 
     #[test]
     fn an_even_kick_pulse_doubles_a_half_tempo_reading() {
         let fast = 10.0; // 180 BPM at 30 fps
         let full = accented(fast, 256);
-        let mut alone = TempoEstimator::new(TempoConfig::default(), 30.0);
+        let mut alone = TempoEstimator::new(KICK_BAND, 30.0);
         // The kick band silent: only the full band speaks, and it says 90.
         let e = alone.estimate(&full, &[0.0; 256], None).unwrap();
         assert!((e.bpm.0 / 90.0 - 1.0).abs() < 0.03, "{e:?}");
         // The kick on every beat of 180.
         let kick = pulses(fast, 256);
-        let mut est = TempoEstimator::new(TempoConfig::default(), 30.0);
+        let mut est = TempoEstimator::new(KICK_BAND, 30.0);
         let e = est.estimate(&full, &kick, None).unwrap();
         assert!((e.bpm.0 / 180.0 - 1.0).abs() < 0.03, "{e:?}");
     }
@@ -318,7 +448,7 @@ mod tests {
         let period = 20.0;
         let full = accented(period / 2.0, 256);
         let kick = pulses(period, 256);
-        let mut est = TempoEstimator::new(TempoConfig::default(), 30.0);
+        let mut est = TempoEstimator::new(KICK_BAND, 30.0);
         let e = est.estimate(&full, &kick, None).unwrap();
         assert!((e.bpm.0 / 90.0 - 1.0).abs() < 0.03, "{e:?}");
     }

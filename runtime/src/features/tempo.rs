@@ -2,7 +2,84 @@
 //! an 8 s autocorrelation tempogram, weighted by a log-normal prior around `start_bpm`
 //! with one octave of spread, tempi of 320 BPM and above excluded).
 
-use realfft::RealFftPlanner;
+use std::sync::Arc;
+
+use realfft::num_complex::Complex;
+use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
+
+/// One tempogram column at a time: the autocorrelation of a Hann-windowed `win`-frame
+/// stretch of envelope, max-normalised, by FFT. Plans and buffers are made once, so adding
+/// a column allocates nothing (the live tracker adds one every frame).
+pub struct TempogramColumn {
+    window: Vec<f64>,
+    fwd: Arc<dyn RealToComplex<f64>>,
+    inv: Arc<dyn ComplexToReal<f64>>,
+    buf: Vec<f64>,
+    spec: Vec<Complex<f64>>,
+}
+
+impl std::fmt::Debug for TempogramColumn {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TempogramColumn")
+            .field("win", &self.window.len())
+            .finish()
+    }
+}
+
+impl Clone for TempogramColumn {
+    fn clone(&self) -> Self {
+        Self::new(self.window.len())
+    }
+}
+
+impl TempogramColumn {
+    /// Columns over `win` frames (lags `0..win`).
+    pub fn new(win: usize) -> Self {
+        let window = (0..win)
+            .map(|i| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / win as f64).cos())
+            .collect();
+        let n_pad = 2 * win; // >= 2 win - 1, and a fast size
+        let mut planner = RealFftPlanner::<f64>::new();
+        let fwd = planner.plan_fft_forward(n_pad);
+        let inv = planner.plan_fft_inverse(n_pad);
+        let buf = fwd.make_input_vec();
+        let spec = fwd.make_output_vec();
+        Self {
+            window,
+            fwd,
+            inv,
+            buf,
+            spec,
+        }
+    }
+
+    /// Adds the column of `stretch` (`win` frames, oldest first) into `sum` (`win` lags).
+    pub fn add(&mut self, stretch: impl IntoIterator<Item = f64>, sum: &mut [f64]) {
+        self.buf.fill(0.0);
+        for (b, (x, w)) in self
+            .buf
+            .iter_mut()
+            .zip(stretch.into_iter().zip(&self.window))
+        {
+            *b = x * w;
+        }
+        // Plans match the buffer lengths, so these cannot fail.
+        let _ = self.fwd.process(&mut self.buf, &mut self.spec);
+        for c in self.spec.iter_mut() {
+            *c = Complex::new(c.norm_sqr(), 0.0);
+        }
+        let _ = self.inv.process(&mut self.spec, &mut self.buf);
+        let ac = &self.buf[..self.window.len()];
+        let peak = ac.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if peak < f64::MIN_POSITIVE {
+            return;
+        }
+        let scale = 1.0 / peak;
+        for (m, a) in sum.iter_mut().zip(ac) {
+            *m += a * scale;
+        }
+    }
+}
 
 /// The mean tempogram column of `env`: autocorrelation of each Hann-windowed `win`-frame
 /// window centred on every frame (linear ramps to zero padding the ends), max-normalised.
@@ -17,40 +94,13 @@ pub fn mean_tempogram(env: &[f32], win: usize) -> Vec<f64> {
     padded.extend((0..half).map(|k| first as f64 * k as f64 / half as f64));
     padded.extend(env.iter().map(|&e| e as f64));
     padded.extend((0..half).map(|k| last as f64 * (half - 1 - k) as f64 / half as f64));
-    let window: Vec<f64> = (0..win)
-        .map(|i| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / win as f64).cos())
-        .collect();
-    let n_pad = 2 * win; // >= 2 win - 1, and a fast size
-    let mut planner = RealFftPlanner::<f64>::new();
-    let fwd = planner.plan_fft_forward(n_pad);
-    let inv = planner.plan_fft_inverse(n_pad);
-    let mut buf = fwd.make_input_vec();
-    let mut spec = fwd.make_output_vec();
+    let mut column = TempogramColumn::new(win);
     let mut mean = vec![0.0; win];
     for t in 0..n {
         if t + win > padded.len() {
             break;
         }
-        buf.fill(0.0);
-        for (b, (x, w)) in buf.iter_mut().zip(padded[t..t + win].iter().zip(&window)) {
-            *b = x * w;
-        }
-        // Plans match the buffer lengths, so these cannot fail.
-        let _ = fwd.process(&mut buf, &mut spec);
-        for c in spec.iter_mut() {
-            *c = realfft::num_complex::Complex::new(c.norm_sqr(), 0.0);
-        }
-        let _ = inv.process(&mut spec, &mut buf);
-        let ac = &buf[..win];
-        let peak = ac.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let scale = if peak < f64::MIN_POSITIVE {
-            0.0
-        } else {
-            1.0 / peak
-        };
-        for (m, a) in mean.iter_mut().zip(ac) {
-            *m += a * scale;
-        }
+        column.add(padded[t..t + win].iter().copied(), &mut mean);
     }
     if n > 0 {
         for m in &mut mean {
@@ -58,6 +108,12 @@ pub fn mean_tempogram(env: &[f32], win: usize) -> Vec<f64> {
         }
     }
     mean
+}
+
+/// librosa's score for a tempogram value `v` at `bpm` under a prior at `start_bpm`: the
+/// log of the (scaled) autocorrelation plus a log-normal prior one octave wide.
+pub fn tempo_score(v: f64, bpm: f64, start_bpm: f64) -> f64 {
+    (1e6 * v).ln_1p() - 0.5 * (bpm.log2() - start_bpm.log2()).powi(2)
 }
 
 /// The tempo (BPM) at the best lag of a mean tempogram, for frames at `frame_rate` Hz.
@@ -68,8 +124,7 @@ pub fn tempo_from_tempogram(tg: &[f64], frame_rate: f64, start_bpm: f64) -> f64 
         if bpm >= 320.0 {
             continue;
         }
-        let prior = -0.5 * (bpm.log2() - start_bpm.log2()).powi(2);
-        let score = (1e6 * v).ln_1p() + prior;
+        let score = tempo_score(v, bpm, start_bpm);
         if score > best.0 {
             best = (score, bpm);
         }

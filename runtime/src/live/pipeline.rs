@@ -7,7 +7,7 @@ use super::hop_maker::HopMaker;
 use super::hops::{HOP_SLOTS, Hop, HopBuffer, HopMessage};
 use super::plausibility::PlausibilityMonitor;
 use crate::audio::live::{LiveAudio, LiveEvent};
-use crate::beat::Bpm;
+use crate::beat::{Bpm, TrackerConfig};
 use crate::features::StreamingExtractor;
 use crate::features::{FRAME_RATE, FeatureRow};
 use crate::motion::Pose;
@@ -50,6 +50,8 @@ pub struct LiveConfig {
     /// Retime each hop so its speed minima meet the window's beats; `None` keeps the model's
     /// timing.
     pub beat_sync: Option<BeatSync>,
+    /// The streaming beat tracker's settings.
+    pub tracker: TrackerConfig,
 }
 
 impl LiveConfig {
@@ -71,6 +73,7 @@ impl Default for LiveConfig {
             lead_s: 0.8,
             legs: LegMode::Stance,
             beat_sync: Some(BeatSync::default()),
+            tracker: TrackerConfig::default(),
         }
     }
 }
@@ -211,7 +214,7 @@ pub fn start_monitored(
     let s = Arc::clone(&stats);
     let features = std::thread::Builder::new()
         .name("pamd-live-features".into())
-        .spawn(move || features_thread(&audio_rx, &rows_tx, &s))?;
+        .spawn(move || features_thread(&audio_rx, &rows_tx, &s, config.tracker))?;
     let s = Arc::clone(&stats);
     let generation = std::thread::Builder::new()
         .name("pamd-live-generate".into())
@@ -240,8 +243,9 @@ fn features_thread(
     audio: &Receiver<LiveEvent>,
     rows_tx: &Sender<FeatureMessage>,
     stats: &LiveStats,
+    tracker: TrackerConfig,
 ) {
-    let mut extractor = StreamingExtractor::new(Default::default());
+    let mut extractor = StreamingExtractor::new(tracker);
     let mut rows = Vec::new();
     let mut beats = 0usize;
     let mut publish = |extractor: &StreamingExtractor, rows: &mut Vec<FeatureRow>| -> bool {

@@ -57,7 +57,7 @@ pub fn replay(
     maker: &mut HopMaker,
     config: LiveConfig,
 ) -> Result<Replayed, ReplayError> {
-    let mut extractor = StreamingExtractor::new(Default::default());
+    let mut extractor = StreamingExtractor::new(config.tracker);
     let mut rows: Vec<FeatureRow> = Vec::new();
     let mut heard = vec![Heard {
         rows: 0,

@@ -169,6 +169,9 @@ pub struct Synced {
     pub matched: usize,
     /// Music beats inside the stretch retimed.
     pub beats: usize,
+    /// Frames the last output frame shows before its own (a live hop that met its last
+    /// beat late plays on that far behind; 0 for a whole dance).
+    pub behind: usize,
 }
 
 impl BeatSync {
@@ -354,6 +357,7 @@ impl BeatSync {
                 .iter()
                 .filter(|&&b| b >= from && b < poses.len())
                 .count(),
+            behind: map.knots.last().map_or(0, |&(out, src)| out - src),
         };
         (map, synced)
     }

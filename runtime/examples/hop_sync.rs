@@ -1,0 +1,143 @@
+//! How much of beat sync's gain live mode's hops keep, with the dance and the beats held
+//! fixed: one offline dance per song, synced whole as `pamd generate` does, and synced hop
+//! by hop as live mode does (each window the last half-window as played, then the next
+//! half-window of the same dance, from the frame the last hop ended on), both scored
+//! against the offline beat track. live_replay's live columns add the streamed beats and
+//! the hop-wise generation on top of this.
+//!
+//!     cargo run --release -p pamd --example hop_sync -- [--seed N] [--beat-sync-open-loop]
+//!         [--beat-sync-rate R] [--beat-sync-shift F] SONG...
+//!
+//! Columns: BAS − chance unsynced, whole (beats matched), hop by hop (beats matched). The
+//! model is `PAMD_MODEL` or the shipped one; 60 s of each song.
+
+use anyhow::Context;
+use pamd::eval::bas::beat_alignment;
+use pamd::features::{BEAT, Extractor, SAMPLE_RATE, events};
+use pamd::model::{Generation, Manifest, Threads};
+use pamd::motion::beat_sync::BeatSync;
+use pamd::motion::fk::joint_positions;
+use pamd::motion::{Metadata, Pose};
+use pamd::sampler::{Generator, SeededNoise, prepare_music};
+use std::path::{Path, PathBuf};
+
+const SECONDS: f64 = 60.0;
+
+/// BAS − chance of `dance` against the `beats` inside it.
+fn margin(dance: &[Pose], beats: &[usize]) -> f64 {
+    let points: Vec<_> = dance.iter().map(joint_positions).collect();
+    let beats: Vec<usize> = beats.iter().copied().filter(|&b| b < dance.len()).collect();
+    let s = beat_alignment(&points, &beats, 0);
+    s.score - s.chance
+}
+
+/// `source` synced hop by hop: the first window whole from its first frame, then each
+/// `hop` frames from a window of the last `hop` played and the `hop` source frames after
+/// the one the last hop ended on. Returns the played frames and the beats matched.
+fn hop_by_hop(sync: &BeatSync, source: &[Pose], beats: &[usize], hop: usize) -> (Vec<Pose>, usize) {
+    let window = 2 * hop;
+    if source.len() < window {
+        return (source.to_vec(), 0);
+    }
+    let (mut played, first) = sync.apply_after(&source[..window], beats, 0);
+    let mut matched = first.matched;
+    let mut shown = window - 1 - first.behind;
+    while shown + hop < source.len() {
+        let base = played.len() - hop;
+        let mut poses = played[base..].to_vec();
+        poses.extend_from_slice(&source[shown + 1..shown + 1 + hop]);
+        let local: Vec<usize> = beats
+            .iter()
+            .filter(|&&b| b >= base && b < base + window)
+            .map(|&b| b - base)
+            .collect();
+        let (timed, synced) = sync.apply_after(&poses, &local, hop);
+        matched += synced.matched;
+        played.extend_from_slice(&timed);
+        shown += hop - synced.behind;
+    }
+    (played, matched)
+}
+
+fn main() -> anyhow::Result<()> {
+    let mut seed = 0u64;
+    let mut sync = BeatSync::default();
+    let mut songs = Vec::new();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--seed" => seed = args.next().context("--seed N")?.parse()?,
+            "--beat-sync-open-loop" => sync.closed_loop = false,
+            "--beat-sync-rate" => {
+                sync.max_rate = args.next().context("--beat-sync-rate R")?.parse()?
+            }
+            "--beat-sync-shift" => {
+                sync.max_shift_frames = args.next().context("--beat-sync-shift F")?.parse()?;
+            }
+            _ => songs.push(PathBuf::from(a)),
+        }
+    }
+    anyhow::ensure!(
+        !songs.is_empty(),
+        "usage: hop_sync [--seed N] [--beat-sync-open-loop] [--beat-sync-rate R] [--beat-sync-shift F] SONG..."
+    );
+    let dir = std::env::var_os("PAMD_MODEL")
+        .map(PathBuf::from)
+        .unwrap_or_else(pamd::model::default_dir);
+    println!("| song | unsynced | whole (matched) | hop by hop (matched) |");
+    println!("|---|---|---|---|");
+    let mut sums = [0.0; 3];
+    for path in &songs {
+        let mut samples = pamd::audio::load_mono(path, SAMPLE_RATE)?;
+        samples.truncate((SECONDS * f64::from(SAMPLE_RATE)) as usize);
+        let manifest = Manifest::load(&dir)?;
+        let hop = manifest.window / 2;
+        let music = prepare_music(samples, None, manifest.window)?;
+        let features = Extractor::new().offline(&music.samples)?;
+        let models = Generation::from_manifest(manifest, music.plan.count, Threads(1))?;
+        let mut generator = Generator::new(models, music.plan)?;
+        let options = generator.default_options();
+        let dance = generator.dance(
+            &features.rows,
+            music.frames,
+            &options,
+            &mut SeededNoise::new(seed),
+            |_, _| {},
+            Metadata::default(),
+        )?;
+        let beats = events(
+            &features.rows[..music.frames.min(features.rows.len())],
+            BEAT.start,
+        );
+        let source = dance.motion.poses;
+        let (whole, whole_synced) = sync.apply(&source, &beats);
+        let (mut hops, hops_matched) = hop_by_hop(&sync, &source, &beats, hop);
+        // Hop by hop plays a few frames more or fewer than the whole (each hop that ends
+        // behind leaves source frames for later): all three over the shorter.
+        let n = hops.len().min(source.len());
+        hops.truncate(n);
+        let row = [
+            margin(&source[..n], &beats),
+            margin(&whole[..n], &beats),
+            margin(&hops, &beats),
+        ];
+        for (s, r) in sums.iter_mut().zip(row) {
+            *s += r;
+        }
+        let name = Path::new(path)
+            .file_stem()
+            .map_or(String::new(), |n| n.to_string_lossy().into());
+        println!(
+            "| {name} | {:+.3} | {:+.3} ({}) | {:+.3} ({hops_matched}) |",
+            row[0], row[1], whole_synced.matched, row[2]
+        );
+    }
+    let n = songs.len() as f64;
+    println!(
+        "| mean | {:+.3} | {:+.3} | {:+.3} |",
+        sums[0] / n,
+        sums[1] / n,
+        sums[2] / n
+    );
+    Ok(())
+}

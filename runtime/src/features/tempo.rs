@@ -16,6 +16,8 @@ pub struct TempogramColumn {
     inv: Arc<dyn ComplexToReal<f64>>,
     buf: Vec<f64>,
     spec: Vec<Complex<f64>>,
+    fwd_scratch: Vec<Complex<f64>>,
+    inv_scratch: Vec<Complex<f64>>,
 }
 
 impl std::fmt::Debug for TempogramColumn {
@@ -42,14 +44,14 @@ impl TempogramColumn {
         let mut planner = RealFftPlanner::<f64>::new();
         let fwd = planner.plan_fft_forward(n_pad);
         let inv = planner.plan_fft_inverse(n_pad);
-        let buf = fwd.make_input_vec();
-        let spec = fwd.make_output_vec();
         Self {
             window,
+            buf: fwd.make_input_vec(),
+            spec: fwd.make_output_vec(),
+            fwd_scratch: fwd.make_scratch_vec(),
+            inv_scratch: inv.make_scratch_vec(),
             fwd,
             inv,
-            buf,
-            spec,
         }
     }
 
@@ -64,11 +66,15 @@ impl TempogramColumn {
             *b = x * w;
         }
         // Plans match the buffer lengths, so these cannot fail.
-        let _ = self.fwd.process(&mut self.buf, &mut self.spec);
+        let _ = self
+            .fwd
+            .process_with_scratch(&mut self.buf, &mut self.spec, &mut self.fwd_scratch);
         for c in self.spec.iter_mut() {
             *c = Complex::new(c.norm_sqr(), 0.0);
         }
-        let _ = self.inv.process(&mut self.spec, &mut self.buf);
+        let _ = self
+            .inv
+            .process_with_scratch(&mut self.spec, &mut self.buf, &mut self.inv_scratch);
         let ac = &self.buf[..self.window.len()];
         let peak = ac.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         if peak < f64::MIN_POSITIVE {

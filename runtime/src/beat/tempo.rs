@@ -344,26 +344,12 @@ mod tests {
         assert!(est.estimate(&[1.0; 256], &[1.0; 256], None).is_none());
     }
 
-    const KICK_BAND: TempoConfig = TempoConfig {
-        octave: Octave::KickBand,
-        ..TEMPO_DEFAULTS
-    };
-    const TEMPO_DEFAULTS: TempoConfig = TempoConfig {
-        min_bpm: 60.0,
-        max_bpm: 200.0,
-        prior_bpm: 120.0,
-        prior_octaves: 1.0,
-        window_frames: 256,
-        stickiness: 0.15,
-        double_ratio: 0.8,
-        double_min_acf: 0.3,
-        low_acf_smoothing: 0.02,
-        octave: Octave::Offline,
-    };
-
-    #[test]
-    fn test_defaults_are_the_defaults() {
-        assert_eq!(TEMPO_DEFAULTS, TempoConfig::default());
+    /// The defaults with the kick band's octave rule.
+    fn kick_band() -> TempoConfig {
+        TempoConfig {
+            octave: Octave::KickBand,
+            ..TempoConfig::default()
+        }
     }
 
     /// Streams `env` through the estimator as the tracker does (the last 256 frames, every
@@ -391,7 +377,7 @@ mod tests {
             let env = alternating(period, soft, 900);
             let offline = crate::features::edge_tempo(&env);
             let live = streamed(TempoConfig::default(), &env).bpm.0;
-            let kick = streamed(KICK_BAND, &env).bpm.0;
+            let kick = streamed(kick_band(), &env).bpm.0;
             assert!(
                 (live / offline - 1.0).abs() < 0.05,
                 "{period}, {soft}: live {live:.1} BPM against offline {offline:.1}"
@@ -431,13 +417,13 @@ mod tests {
     fn an_even_kick_pulse_doubles_a_half_tempo_reading() {
         let fast = 10.0; // 180 BPM at 30 fps
         let full = accented(fast, 256);
-        let mut alone = TempoEstimator::new(KICK_BAND, 30.0);
+        let mut alone = TempoEstimator::new(kick_band(), 30.0);
         // The kick band silent: only the full band speaks, and it says 90.
         let e = alone.estimate(&full, &[0.0; 256], None).unwrap();
         assert!((e.bpm.0 / 90.0 - 1.0).abs() < 0.03, "{e:?}");
         // The kick on every beat of 180.
         let kick = pulses(fast, 256);
-        let mut est = TempoEstimator::new(KICK_BAND, 30.0);
+        let mut est = TempoEstimator::new(kick_band(), 30.0);
         let e = est.estimate(&full, &kick, None).unwrap();
         assert!((e.bpm.0 / 180.0 - 1.0).abs() < 0.03, "{e:?}");
     }
@@ -448,7 +434,7 @@ mod tests {
         let period = 20.0;
         let full = accented(period / 2.0, 256);
         let kick = pulses(period, 256);
-        let mut est = TempoEstimator::new(KICK_BAND, 30.0);
+        let mut est = TempoEstimator::new(kick_band(), 30.0);
         let e = est.estimate(&full, &kick, None).unwrap();
         assert!((e.bpm.0 / 90.0 - 1.0).abs() < 0.03, "{e:?}");
     }

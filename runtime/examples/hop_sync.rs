@@ -11,23 +11,21 @@
 //! Columns: BAS − chance unsynced, whole (beats matched), hop by hop (beats matched). The
 //! model is `PAMD_MODEL` or the shipped one; 60 s of each song.
 
+#[path = "common/offline.rs"]
+mod common;
+
 use anyhow::Context;
-use pamd::eval::bas::beat_alignment;
-use pamd::features::{BEAT, Extractor, SAMPLE_RATE, events};
-use pamd::model::{Generation, Manifest, Threads};
+use common::{offline_dance, score};
+use pamd::features::SAMPLE_RATE;
+use pamd::motion::Pose;
 use pamd::motion::beat_sync::BeatSync;
-use pamd::motion::fk::joint_positions;
-use pamd::motion::{Metadata, Pose};
-use pamd::sampler::{Generator, SeededNoise, prepare_music};
 use std::path::{Path, PathBuf};
 
 const SECONDS: f64 = 60.0;
 
 /// BAS − chance of `dance` against the `beats` inside it.
 fn margin(dance: &[Pose], beats: &[usize]) -> f64 {
-    let points: Vec<_> = dance.iter().map(joint_positions).collect();
-    let beats: Vec<usize> = beats.iter().copied().filter(|&b| b < dance.len()).collect();
-    let s = beat_alignment(&points, &beats, 0);
+    let s = score(dance, beats);
     s.score - s.chance
 }
 
@@ -90,26 +88,8 @@ fn main() -> anyhow::Result<()> {
     for path in &songs {
         let mut samples = pamd::audio::load_mono(path, SAMPLE_RATE)?;
         samples.truncate((SECONDS * f64::from(SAMPLE_RATE)) as usize);
-        let manifest = Manifest::load(&dir)?;
-        let hop = manifest.window / 2;
-        let music = prepare_music(samples, None, manifest.window)?;
-        let features = Extractor::new().offline(&music.samples)?;
-        let models = Generation::from_manifest(manifest, music.plan.count, Threads(1))?;
-        let mut generator = Generator::new(models, music.plan)?;
-        let options = generator.default_options();
-        let dance = generator.dance(
-            &features.rows,
-            music.frames,
-            &options,
-            &mut SeededNoise::new(seed),
-            |_, _| {},
-            Metadata::default(),
-        )?;
-        let beats = events(
-            &features.rows[..music.frames.min(features.rows.len())],
-            BEAT.start,
-        );
-        let source = dance.motion.poses;
+        let offline = offline_dance(&dir, samples, seed)?;
+        let (source, beats, hop) = (offline.motion.poses, offline.beats, offline.window / 2);
         let (whole, whole_synced) = sync.apply(&source, &beats);
         let (mut hops, hops_matched) = hop_by_hop(&sync, &source, &beats, hop);
         // Hop by hop plays a few frames more or fewer than the whole (each hop that ends

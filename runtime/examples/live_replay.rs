@@ -14,24 +14,20 @@
 
 use anyhow::Context;
 use pamd::beat::{Octave, TrackerConfig};
-use pamd::eval::bas::{BeatAlignment, beat_alignment};
-use pamd::features::{BEAT, Extractor, SAMPLE_RATE, events};
+use pamd::features::{BEAT, Extractor, SAMPLE_RATE};
 use pamd::live::hop_maker::HopMaker;
 use pamd::live::replay::replay;
 use pamd::live::{LiveConfig, LiveMode};
-use pamd::model::{Generation, Manifest, Threads};
+use pamd::model::Threads;
+use pamd::motion::Pose;
 use pamd::motion::beat_sync::{BeatSync, Synced};
-use pamd::motion::fk::joint_positions;
-use pamd::motion::{Metadata, Pose};
 use pamd::sampler::live::ModelWindows;
-use pamd::sampler::{Generator, SeededNoise, prepare_music};
 use std::path::{Path, PathBuf};
 
-fn score(dance: &[Pose], beats: &[usize]) -> BeatAlignment {
-    let points: Vec<_> = dance.iter().map(joint_positions).collect();
-    let beats: Vec<usize> = beats.iter().copied().filter(|&b| b < dance.len()).collect();
-    beat_alignment(&points, &beats, 0)
-}
+#[path = "common/offline.rs"]
+mod common;
+
+use common::{offline_dance, score};
 
 fn offline(
     dir: &Path,
@@ -39,30 +35,15 @@ fn offline(
     seed: u64,
     sync: Option<BeatSync>,
 ) -> anyhow::Result<(Vec<Pose>, Synced, Option<f64>)> {
-    let manifest = Manifest::load(dir)?;
-    let music = prepare_music(samples.to_vec(), None, manifest.window)?;
-    let features = Extractor::new().offline(&music.samples)?;
-    let models = Generation::from_manifest(manifest, music.plan.count, Threads(1))?;
-    let mut generator = Generator::new(models, music.plan)?;
-    let options = generator.default_options();
-    let dance = generator.dance(
-        &features.rows,
-        music.frames,
-        &options,
-        &mut SeededNoise::new(seed),
-        |_, _| {},
-        Metadata::default(),
-    )?;
-    let beats = events(
-        &features.rows[..music.frames.min(features.rows.len())],
-        BEAT.start,
-    );
+    let offline = offline_dance(dir, samples.to_vec(), seed)?;
+    let beats = offline.beats;
     let (motion, synced) = match sync {
-        Some(sync) => sync.apply_motion(&dance.motion, &beats),
-        None => (dance.motion, Synced::default()),
+        Some(sync) => sync.apply_motion(&offline.motion, &beats),
+        None => (offline.motion, Synced::default()),
     };
     let pfc =
-        pamd::eval::dance::evaluate(&motion, Path::new("offline"), &beats, music.frames, None)?.pfc;
+        pamd::eval::dance::evaluate(&motion, Path::new("offline"), &beats, offline.frames, None)?
+            .pfc;
     Ok((motion.poses, synced, pfc))
 }
 

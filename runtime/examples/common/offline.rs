@@ -1,0 +1,60 @@
+//! What the live-mode examples compare against: the dance `pamd generate` makes (default
+//! options, one thread), the offline beat track it is synced and scored on, and BAS.
+// Each example that includes this uses only part of it.
+#![allow(dead_code)]
+
+use pamd::eval::bas::{BeatAlignment, beat_alignment};
+use pamd::features::{BEAT, Extractor, events};
+use pamd::model::{Generation, Manifest, Threads};
+use pamd::motion::fk::joint_positions;
+use pamd::motion::{Metadata, Motion, Pose};
+use pamd::sampler::{Generator, SeededNoise, prepare_music};
+use std::path::Path;
+
+/// An offline dance and the music's beats.
+pub struct Offline {
+    /// The generated dance, unsynced.
+    pub motion: Motion,
+    /// The offline beat track's frames.
+    pub beats: Vec<usize>,
+    /// Frames of music.
+    pub frames: usize,
+    /// The model's window, frames.
+    pub window: usize,
+}
+
+/// The dance of the model in `dir` for `samples` at noise seed `seed`.
+pub fn offline_dance(dir: &Path, samples: Vec<f32>, seed: u64) -> anyhow::Result<Offline> {
+    let manifest = Manifest::load(dir)?;
+    let window = manifest.window;
+    let music = prepare_music(samples, None, window)?;
+    let features = Extractor::new().offline(&music.samples)?;
+    let models = Generation::from_manifest(manifest, music.plan.count, Threads(1))?;
+    let mut generator = Generator::new(models, music.plan)?;
+    let options = generator.default_options();
+    let dance = generator.dance(
+        &features.rows,
+        music.frames,
+        &options,
+        &mut SeededNoise::new(seed),
+        |_, _| {},
+        Metadata::default(),
+    )?;
+    let beats = events(
+        &features.rows[..music.frames.min(features.rows.len())],
+        BEAT.start,
+    );
+    Ok(Offline {
+        motion: dance.motion,
+        beats,
+        frames: music.frames,
+        window,
+    })
+}
+
+/// BAS of `dance` against the `beats` inside it, with its chance level.
+pub fn score(dance: &[Pose], beats: &[usize]) -> BeatAlignment {
+    let points: Vec<_> = dance.iter().map(joint_positions).collect();
+    let beats: Vec<usize> = beats.iter().copied().filter(|&b| b < dance.len()).collect();
+    beat_alignment(&points, &beats, 0)
+}

@@ -179,7 +179,9 @@ impl TempoEstimator {
         let max_period = 60.0 * self.frame_rate / c.min_bpm;
         let max_lag = (4.0 * max_period).ceil() as usize + 2;
         self.update_low_mean(low, max_lag);
-        self.add_tempogram_column(env);
+        if c.octave == Octave::Offline {
+            self.add_tempogram_column(env);
+        }
         if env.len() < 2 * max_period as usize {
             return None;
         }

@@ -9,7 +9,7 @@ use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 
 /// One tempogram column at a time: the autocorrelation of a Hann-windowed `win`-frame
 /// stretch of envelope, max-normalised, by FFT. Plans and buffers are made once, so adding
-/// a column allocates nothing (the live tracker adds one every frame).
+/// a column allocates nothing (the live tracker adds one at every tempo estimate).
 pub struct TempogramColumn {
     window: Vec<f64>,
     fwd: Arc<dyn RealToComplex<f64>>,

@@ -1,24 +1,29 @@
 //! How much of beat sync's gain live mode's hops keep, with the dance and the beats held
 //! fixed: one offline dance per song, synced whole as `pamd generate` does, and synced hop
 //! by hop as live mode does (each window the last half-window as played, then the next
-//! half-window of the same dance, from the frame the last hop ended on), both scored
+//! half-window of the same dance from the frame after the last one shown, and a preview of
+//! `--preview` frames, 10 as live mode, seen but left for the next hop), both scored
 //! against the offline beat track. live_replay's live columns add the streamed beats and
 //! the hop-wise generation on top of this.
 //!
-//!     cargo run --release -p pamd --example hop_sync -- [--seed N] [--beat-sync-open-loop]
-//!         [--beat-sync-rate R] [--beat-sync-shift F] SONG...
+//!     cargo run --release -p pamd --example hop_sync -- [--seed N] [--preview FRAMES]
+//!         [--beat-sync-open-loop] [--beat-sync-rate R] [--beat-sync-shift F] SONG...
 //!
-//! Columns: BAS − chance unsynced, whole (beats matched), hop by hop (beats matched). The
-//! model is `PAMD_MODEL` or the shipped one; 60 s of each song.
+//! Columns: BAS − chance unsynced, whole (beats matched), hop by hop (beats matched); then
+//! the mean BAS per beat by where in its hop the beat falls. The model is `PAMD_MODEL` or
+//! the shipped one; 60 s of each song.
 
 #[path = "common/offline.rs"]
 mod common;
 
 use anyhow::Context;
 use common::{offline_dance, score};
+use pamd::eval::bas::{beat_align_score, kinematic_beats};
 use pamd::features::SAMPLE_RATE;
+use pamd::live::hop_maker::PREVIEW_FRAMES;
 use pamd::motion::Pose;
 use pamd::motion::beat_sync::BeatSync;
+use pamd::motion::fk::joint_positions;
 use std::path::{Path, PathBuf};
 
 const SECONDS: f64 = 60.0;
@@ -29,41 +34,65 @@ fn margin(dance: &[Pose], beats: &[usize]) -> f64 {
     s.score - s.chance
 }
 
+/// Width of the bins of a beat's place in its hop, frames.
+const PLACE_BIN: usize = 15;
+
+/// Per-beat BAS of `dance` against `beats` from frame `after` on, summed into bins by the
+/// beat's frame within its hop (`hop` frames; hops start on multiples of it), with counts.
+fn by_place(dance: &[Pose], beats: &[usize], after: usize, hop: usize, sums: &mut [(f64, usize)]) {
+    let points: Vec<_> = dance.iter().map(joint_positions).collect();
+    let minima = kinematic_beats(&points);
+    for &b in beats.iter().filter(|&&b| b >= after && b < dance.len()) {
+        let bin = &mut sums[(b % hop) / PLACE_BIN];
+        bin.0 += beat_align_score(&[b], &minima);
+        bin.1 += 1;
+    }
+}
+
 /// `source` synced hop by hop: the first window whole from its first frame, then each
 /// `hop` frames from a window of the last `hop` played and the `hop` source frames after
-/// the one the last hop ended on. Returns the played frames and the beats matched.
-fn hop_by_hop(sync: &BeatSync, source: &[Pose], beats: &[usize], hop: usize) -> (Vec<Pose>, usize) {
+/// the one the last hop ended on, with `preview` more source frames seen but not played.
+/// Returns the played frames and the beats matched.
+fn hop_by_hop(
+    sync: &BeatSync,
+    source: &[Pose],
+    beats: &[usize],
+    hop: usize,
+    preview: usize,
+) -> (Vec<Pose>, usize) {
     let window = 2 * hop;
-    if source.len() < window {
+    if source.len() < window + preview {
         return (source.to_vec(), 0);
     }
-    let (mut played, first) = sync.apply_after(&source[..window], beats, 0);
+    let (mut played, first) = sync.apply_between(&source[..window + preview], beats, 0, window);
     let mut matched = first.matched;
-    let mut shown = window - 1 - first.behind;
-    while shown + hop < source.len() {
+    let mut shown = (window - 1).saturating_add_signed(first.offset);
+    while shown + hop + preview < source.len() {
         let base = played.len() - hop;
         let mut poses = played[base..].to_vec();
-        poses.extend_from_slice(&source[shown + 1..shown + 1 + hop]);
+        poses.extend_from_slice(&source[shown + 1..shown + 1 + hop + preview]);
         let local: Vec<usize> = beats
             .iter()
-            .filter(|&&b| b >= base && b < base + window)
+            .filter(|&&b| b >= base && b < base + poses.len())
             .map(|&b| b - base)
             .collect();
-        let (timed, synced) = sync.apply_after(&poses, &local, hop);
+        let (timed, synced) = sync.apply_between(&poses, &local, hop, window);
         matched += synced.matched;
         played.extend_from_slice(&timed);
-        shown += hop - synced.behind;
+        shown = (shown + hop).saturating_add_signed(synced.offset);
     }
     (played, matched)
 }
 
 fn main() -> anyhow::Result<()> {
     let mut seed = 0u64;
+    let mut preview = PREVIEW_FRAMES;
     let mut sync = BeatSync::default();
     let mut songs = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
+            "--preview" => preview = args.next().context("--preview FRAMES")?.parse()?,
             "--seed" => seed = args.next().context("--seed N")?.parse()?,
             "--beat-sync-open-loop" => sync.closed_loop = false,
             "--beat-sync-rate" => {
@@ -77,7 +106,7 @@ fn main() -> anyhow::Result<()> {
     }
     anyhow::ensure!(
         !songs.is_empty(),
-        "usage: hop_sync [--seed N] [--beat-sync-open-loop] [--beat-sync-rate R] [--beat-sync-shift F] SONG..."
+        "usage: hop_sync [--seed N] [--preview FRAMES] [--beat-sync-open-loop] [--beat-sync-rate R] [--beat-sync-shift F] SONG..."
     );
     let dir = std::env::var_os("PAMD_MODEL")
         .map(PathBuf::from)
@@ -85,13 +114,14 @@ fn main() -> anyhow::Result<()> {
     println!("| song | unsynced | whole (matched) | hop by hop (matched) |");
     println!("|---|---|---|---|");
     let mut sums = [0.0; 3];
+    let mut places: [Vec<(f64, usize)>; 3] = Default::default();
     for path in &songs {
         let mut samples = pamd::audio::load_mono(path, SAMPLE_RATE)?;
         samples.truncate((SECONDS * f64::from(SAMPLE_RATE)) as usize);
         let offline = offline_dance(&dir, samples, seed)?;
         let (source, beats, hop) = (offline.motion.poses, offline.beats, offline.window / 2);
         let (whole, whole_synced) = sync.apply(&source, &beats);
-        let (mut hops, hops_matched) = hop_by_hop(&sync, &source, &beats, hop);
+        let (mut hops, hops_matched) = hop_by_hop(&sync, &source, &beats, hop, preview);
         // Hop by hop plays a few frames more or fewer than the whole (each hop that ends
         // behind leaves source frames for later): all three over the shorter.
         let n = hops.len().min(source.len());
@@ -101,6 +131,14 @@ fn main() -> anyhow::Result<()> {
             margin(&whole[..n], &beats),
             margin(&hops, &beats),
         ];
+        let bins = hop.div_ceil(PLACE_BIN);
+        for (sums, dance) in places
+            .iter_mut()
+            .zip([&source[..n], &whole[..n], &hops[..]])
+        {
+            sums.resize(bins, (0.0, 0));
+            by_place(dance, &beats, 2 * hop, hop, sums);
+        }
         for (s, r) in sums.iter_mut().zip(row) {
             *s += r;
         }
@@ -119,5 +157,21 @@ fn main() -> anyhow::Result<()> {
         sums[1] / n,
         sums[2] / n
     );
+    println!();
+    println!("BAS per beat by the beat's frame within its hop (after the first window):");
+    println!("| frames | beats | unsynced | whole | hop by hop |");
+    println!("|---|---|---|---|---|");
+    for bin in 0..places[0].len() {
+        let count = places[0][bin].1.max(1) as f64;
+        println!(
+            "| {}–{} | {} | {:.3} | {:.3} | {:.3} |",
+            bin * PLACE_BIN,
+            (bin + 1) * PLACE_BIN - 1,
+            places[0][bin].1,
+            places[0][bin].0 / count,
+            places[1][bin].0 / count,
+            places[2][bin].0 / count,
+        );
+    }
     Ok(())
 }

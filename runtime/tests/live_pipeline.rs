@@ -12,7 +12,7 @@ use pamd::audio::resample::resample;
 use pamd::bus::sim::SimTransport;
 use pamd::bus::{BusConfig, ProtocolBus};
 use pamd::features::{FeatureRow, ONSET, SAMPLE_RATE};
-use pamd::live::hop_maker::HopMaker;
+use pamd::live::hop_maker::{HopMaker, PREVIEW_FRAMES};
 use pamd::live::hops::HopBuffer;
 use pamd::live::replay::replay;
 use pamd::live::{GenerateError, LiveConfig, LiveMode, WindowGenerator};
@@ -183,18 +183,33 @@ fn run(mode: LiveMode, beat_sync: Option<BeatSync>) {
             "the replay's dance differs from live mode's"
         );
     }
+    let first = 150 - PREVIEW_FRAMES;
     assert_eq!(
         dance.len(),
-        150 + 75 * (windows - 1),
+        first + 75 * (windows - 1),
         "every delivered frame, in order"
     );
-    // Every window after the first was given the frames played for its first half.
+    // Every window after the first was given the frames played for its first
+    // 75 − PREVIEW_FRAMES, then the frames of the window before after the last one shown
+    // (the preview, less what a hop that ended ahead showed, plus what one behind did not).
+    let context = 75 - PREVIEW_FRAMES;
     for (k, (keep, _)) in log.iter().enumerate().skip(1) {
         assert_eq!(
-            keep[..],
-            dance[75 * k..75 * k + 75],
+            keep[..context],
+            dance[75 * k..75 * k + context],
             "{mode:?}: overlap inpainted"
         );
+        let unshown = keep.len() - context;
+        let before = &log[k - 1].1;
+        assert_eq!(
+            keep[context..],
+            before[150 - unshown..],
+            "{mode:?}: window {k}"
+        );
+        match beat_sync {
+            None => assert_eq!(unshown, PREVIEW_FRAMES),
+            Some(s) => assert!(unshown <= PREVIEW_FRAMES + s.max_shift_frames),
+        }
     }
     let (beats, synced) = (
         stats.sync_beats.load(Ordering::Relaxed),
@@ -207,9 +222,9 @@ fn run(mode: LiveMode, beat_sync: Option<BeatSync>) {
             beats >= 10 && synced > 0 && synced <= beats,
             "{synced} of {beats} beats synced"
         );
-        let mut raw: Vec<Pose> = log[0].1.clone();
+        let mut raw: Vec<Pose> = log[0].1[..first].to_vec();
         for (_, window) in log.iter().skip(1) {
-            raw.extend_from_slice(&window[75..]);
+            raw.extend_from_slice(&window[context..first]);
         }
         assert!(dance != raw, "beat sync matched beats but retimed nothing");
     } else {

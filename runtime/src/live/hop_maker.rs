@@ -2,6 +2,11 @@
 //! predicted from the beat grid), the window with its overlap inpainted, the plausibility
 //! monitor, beat sync and retargeting. The generation thread runs it when a hop is due;
 //! [`super::replay`] runs it on a song without the clock.
+//!
+//! A window's last [`PREVIEW_FRAMES`] are not played with its hop: beat sync sees them, so
+//! a hop's last speed minima are measured with the frames that follow them, and a hop may
+//! end ahead into them. They are kept, from the first one not shown, as the start of the
+//! next hop, so the frames sync planned against are the frames that play.
 
 use super::generator::{GenerateError, WindowGenerator};
 use super::lookahead::window_features;
@@ -36,17 +41,24 @@ pub struct HopReport {
     pub synced: Synced,
 }
 
-/// Makes hops in order: hop 0 is the first window whole, hop k > 0 the second half of
-/// window k, which covers frames [k·hop, k·hop + window) and inpaints its first half with
-/// the frames hop k − 1 played.
+/// Frames at the end of each window seen by beat sync but left for the next hop: half the
+/// smoothing radius of the speed that BAS reads. 10 and 20 frames kept the same share of
+/// whole-dance sync in `examples/hop_sync` (81% and 79%, against 51% with none).
+pub const PREVIEW_FRAMES: usize = 10;
+
+/// Makes hops in order. Window k covers frames [k·hop, k·hop + window). Hop 0 plays the
+/// first window but its last [`PREVIEW_FRAMES`]; hop k > 0 plays the `hop` frames of window
+/// k from (k + 1)·hop − [`PREVIEW_FRAMES`]. Window k inpaints what comes before that: the
+/// frames hop k − 1 played, then the frames of window k − 1 after the last one it showed.
 pub struct HopMaker {
     generator: Box<dyn WindowGenerator>,
     monitor: Option<PlausibilityMonitor>,
     sync: Option<BeatSync>,
     robot: Robot,
     legs: LegMode,
-    /// The last window as played.
-    previous: Vec<Pose>,
+    /// The next window's first frames, inpainted: the last frames played and the frames
+    /// after the last one shown.
+    keep: Vec<Pose>,
     /// Every frame played so far, for the stance reference.
     humans: Vec<HumanFrame>,
     next: usize,
@@ -76,7 +88,7 @@ impl HopMaker {
             sync,
             robot,
             legs,
-            previous: Vec::new(),
+            keep: Vec::new(),
             humans: Vec::new(),
             next: 0,
         }
@@ -87,9 +99,20 @@ impl HopMaker {
         self.generator.window_frames()
     }
 
-    /// Frames a hop after the first adds: half a window.
+    /// Frames a hop after the first plays: half a window.
     pub fn hop(&self) -> usize {
         self.window() / 2
+    }
+
+    /// The window frames hop `k` plays, from its first.
+    fn played(&self, k: usize) -> std::ops::Range<usize> {
+        let (window, hop) = (self.window(), self.hop());
+        let preview = PREVIEW_FRAMES.min(hop);
+        if k == 0 {
+            0..window - preview
+        } else {
+            hop - preview..window - preview
+        }
     }
 
     /// The hop to be made next.
@@ -99,12 +122,13 @@ impl HopMaker {
 
     /// First frame of hop `k`.
     pub fn first_new_frame(&self, k: usize) -> usize {
-        if k == 0 { 0 } else { (k + 1) * self.hop() }
+        k * self.hop() + self.played(k).start
     }
 
-    /// Feature rows hop `k`'s window covers, counted from the music's start.
+    /// Feature rows the frames hop `k` plays reach, counted from the music's start; the rows
+    /// of its window's preview are predicted where they are not heard yet.
     pub fn rows_needed(&self, k: usize) -> usize {
-        k * self.hop() + self.window()
+        k * self.hop() + self.played(k).end
     }
 
     /// Make the next hop from the rows `heard` so far and the tracker's beat period
@@ -121,12 +145,7 @@ impl HopMaker {
         let window = self.window();
         let hop = self.hop();
         let features = window_features(heard, k * hop, window, beat_period_frames);
-        let keep = if k == 0 {
-            &[][..]
-        } else {
-            &self.previous[hop..]
-        };
-        let mut window_poses = self.generator.generate(&features, keep)?;
+        let mut window_poses = self.generator.generate(&features, &self.keep)?;
         if window_poses.len() != window {
             return Err(GenerateError::Shape {
                 expected: window,
@@ -134,21 +153,33 @@ impl HopMaker {
             }
             .into());
         }
-        let from = if k == 0 { 0 } else { hop };
+        window_poses[..self.keep.len()].copy_from_slice(&self.keep);
+        let played = self.played(k);
         let mut report = HopReport {
             start_frame: self.first_new_frame(k),
             ..HopReport::default()
         };
         if let Some(monitor) = &mut self.monitor {
-            report.verdict = monitor.check(&mut window_poses[from..])?;
+            report.verdict = monitor.check(&mut window_poses[self.keep.len()..])?;
         }
+        let mut fresh = window_poses[played.clone()].to_vec();
         if let Some(sync) = &self.sync {
             let beats = events(&features, BEAT.start);
-            let (timed, synced) = sync.apply_after(&window_poses, &beats, from);
-            window_poses[from..].copy_from_slice(&timed);
+            let (timed, synced) =
+                sync.apply_between(&window_poses, &beats, played.start, played.end);
+            fresh = timed;
             report.synced = synced;
         }
-        let fresh = &window_poses[from..];
+        // The next window starts `hop` frames on: the last frames played, then the frames
+        // after the last one shown (from `offset` past the hop's end).
+        let unshown = played
+            .end
+            .saturating_add_signed(report.synced.offset)
+            .clamp(played.start + 1, window);
+        self.keep.clear();
+        self.keep
+            .extend_from_slice(&fresh[hop.saturating_sub(played.start).min(fresh.len())..]);
+        self.keep.extend_from_slice(&window_poses[unshown..]);
         let first_fresh = self.humans.len();
         self.humans.extend(
             fresh
@@ -172,9 +203,111 @@ impl HopMaker {
         {
             retargeter.limited_frame(h, &reference, out);
         }
-        poses.extend_from_slice(fresh);
-        self.previous = window_poses;
+        poses.extend_from_slice(&fresh);
         self.next += 1;
         Ok(report)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::features::FEATURE_DIM;
+    use glam::Vec3;
+    use std::sync::{Arc, Mutex};
+
+    /// Beats every 20 frames from 6; the dance's speed dips 4 frames after each.
+    const BEAT_PERIOD: usize = 20;
+    const FIRST_BEAT: usize = 6;
+
+    /// What the fake generator was given and gave, window by window.
+    #[derive(Default)]
+    struct Log {
+        keeps: Vec<Vec<Pose>>,
+        windows: Vec<Vec<Pose>>,
+    }
+
+    /// A pelvis walking along x, `keep` first, then a speed that dips late for every beat
+    /// of the window's music frames.
+    struct Swinging(Arc<Mutex<Log>>);
+
+    impl WindowGenerator for Swinging {
+        fn window_frames(&self) -> usize {
+            150
+        }
+
+        fn generate(
+            &mut self,
+            _: &[FeatureRow],
+            keep: &[Pose],
+        ) -> Result<Vec<Pose>, GenerateError> {
+            let mut log = self.0.lock().expect("log");
+            let start = 75 * log.windows.len();
+            let mut out = keep.to_vec();
+            let mut x = keep.last().map_or(0.0, |p| p.root.x);
+            while out.len() < 150 {
+                let t = (start + out.len()) as f64 - (FIRST_BEAT + 4) as f64;
+                let phase = std::f64::consts::TAU * t / BEAT_PERIOD as f64;
+                x += ((1.0 - 0.9 * phase.cos()) / 30.0) as f32;
+                let mut p = Pose::standing();
+                p.root = Vec3::new(x, 0.0, 0.9);
+                out.push(p);
+            }
+            log.keeps.push(keep.to_vec());
+            log.windows.push(out.clone());
+            Ok(out)
+        }
+    }
+
+    #[test]
+    fn each_hop_starts_on_the_frame_after_the_last_one_shown() {
+        let log = Arc::new(Mutex::new(Log::default()));
+        let robot = crate::robot::load("op3").expect("op3");
+        let mut maker = HopMaker::new(
+            Box::new(Swinging(log.clone())),
+            None,
+            Some(BeatSync::default()),
+            robot,
+            LegMode::Stance,
+        );
+        let mut rows = vec![[0.0f32; FEATURE_DIM]; 900];
+        for row in rows.iter_mut().skip(FIRST_BEAT).step_by(BEAT_PERIOD) {
+            row[BEAT.start] = 1.0;
+        }
+        let (mut poses, mut angles) = (Vec::new(), Vec::new());
+        let mut offsets = Vec::new();
+        for k in 0..8 {
+            let report = maker
+                .make(&rows, Some(BEAT_PERIOD as f64), &mut poses, &mut angles)
+                .expect("hop");
+            assert_eq!(report.start_frame, maker.first_new_frame(k));
+            assert_eq!(poses.len(), maker.first_new_frame(k + 1), "hop {k}");
+            assert_eq!(angles.len(), (poses.len() - report.start_frame) * 20);
+            offsets.push(report.synced.offset);
+        }
+        let log = log.lock().expect("log");
+        let context = 75 - PREVIEW_FRAMES;
+        for k in 1..8 {
+            let (keep, before) = (&log.keeps[k], &log.windows[k - 1]);
+            let first = maker.first_new_frame(k);
+            assert_eq!(keep[..context], poses[first - context..first], "window {k}");
+            // The last frame hop k − 1 played shows frame 139 + offset of its window.
+            let unshown = (140 + offsets[k - 1]) as usize;
+            assert_eq!(
+                poses[first - 1],
+                before[unshown - 1],
+                "hop {} ends on it",
+                k - 1
+            );
+            assert_eq!(keep[context..], before[unshown..], "window {k}");
+            assert_eq!(
+                poses[first], log.windows[k][context],
+                "hop {k} plays on from it"
+            );
+        }
+        assert!(
+            offsets.iter().any(|&o| o != 0),
+            "no hop ended off: {offsets:?}"
+        );
     }
 }

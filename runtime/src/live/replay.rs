@@ -123,6 +123,7 @@ pub fn replay(
 mod tests {
     use super::*;
     use crate::audio::groove::Groove;
+    use crate::live::hop_maker::PREVIEW_FRAMES;
     use crate::live::{GenerateError, LiveMode, WindowGenerator};
 
     /// Standing still: what is tested here is when each window starts.
@@ -162,31 +163,33 @@ mod tests {
 
     #[test]
     fn every_hop_is_made_from_the_rows_heard_when_it_starts() {
-        // 12 s of music, 361 rows: window 0, then hops of 75 frames until one starts after
-        // the stream ended with every frame covered (lookahead may start one more before).
+        // 12 s of music, 361 rows: window 0 but its preview, then hops of 75 frames until
+        // one starts after the stream ended with every frame covered (lookahead may start
+        // one more before).
+        let first = 150 - PREVIEW_FRAMES;
         let look = groove_replay(LiveMode::Lookahead);
-        assert_eq!(look.dance.len(), 150 + 75 * (look.started_s.len() - 1));
+        assert_eq!(look.dance.len(), first + 75 * (look.started_s.len() - 1));
         assert!(look.dance.len() >= 361, "{} frames", look.dance.len());
         assert_eq!(look.angles.len(), look.dance.len() * 20);
         let lead = LiveConfig::default().lead_s;
         for (k, &t) in look.started_s.iter().enumerate().skip(1) {
-            let due = (k + 1) as f64 * 2.5;
+            let due = ((k + 1) * 75 - PREVIEW_FRAMES) as f64 / 30.0;
             // Started by the timer before its hop was due, not later (the first window
             // waits for 2 s of rows, 2 s plus the features' 1.87 s).
             assert!(
-                t <= (due - lead).max(3.9) && t > due - lead - 0.1,
+                t <= (due - lead).max(3.9) + 1e-9 && t > due - lead - 0.1,
                 "hop {k} at {t}"
             );
         }
         let delay = groove_replay(LiveMode::Delay);
         assert_eq!(
             delay.dance.len(),
-            375,
-            "hops to frame 375, the first past row 361"
+            first + 3 * 75,
+            "hops to frame 365, the first past row 361"
         );
         for (k, &t) in delay.started_s.iter().enumerate() {
-            // Delay mode waits until the window's last row is out of the features.
-            let last_row_s = (150 + 75 * k) as f64 / 30.0;
+            // Delay mode waits until the last row its hop plays is out of the features.
+            let last_row_s = (first + 75 * k) as f64 / 30.0;
             assert!(
                 t >= last_row_s.min(12.0) - 0.05,
                 "window {k} started at {t} s"

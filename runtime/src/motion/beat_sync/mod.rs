@@ -5,10 +5,11 @@
 //! and shape at the beat it was moved to (a rate that stepped at the beat would shift the
 //! minimum of the smoothed speed by more than the move). The rate stays within
 //! [1 / max_rate, max_rate]. A whole dance keeps its first and last frames; a live hop
-//! ([`BeatSync::apply_after`]) keeps its first and may end behind its last, since the next
-//! window is inpainted from the frames as played. The smoothed minimum still drifts a frame
-//! or more where the rate differs on a knot's two sides, so the matched knots are then
-//! nudged or dropped by measuring where the minima land ([`refine`]).
+//! ([`BeatSync::apply_between`]) keeps its first and may end behind its last, or ahead of it
+//! into the window's frames past the hop, since the next hop plays on from the frame after
+//! the last one shown. The smoothed minimum still drifts a frame or more where the rate
+//! differs on a knot's two sides, so the matched knots are then nudged or dropped by
+//! measuring where the minima land ([`refine`]).
 
 mod refine;
 
@@ -114,7 +115,8 @@ pub struct TimeMap {
 }
 
 impl TimeMap {
-    /// The source time shown at output frame `t`.
+    /// The source time shown at output frame `t`: past the last knot the dance plays on at
+    /// rate 1.
     pub fn source(&self, t: usize) -> f64 {
         let i = self.knots.partition_point(|&(out, _)| out <= t);
         if i == 0 {
@@ -126,7 +128,7 @@ impl TimeMap {
                 debug_assert!(b1 > b0);
                 k0 as f64 + self.segment(i - 1).source((t - b0) as f64)
             }
-            None => k0 as f64,
+            None => (k0 + t) as f64 - b0 as f64,
         }
     }
 
@@ -169,9 +171,10 @@ pub struct Synced {
     pub matched: usize,
     /// Music beats inside the stretch retimed.
     pub beats: usize,
-    /// Frames the last output frame shows before its own (a live hop that met its last
-    /// beat late plays on that far behind; 0 for a whole dance).
-    pub behind: usize,
+    /// The source frame the last output frame shows, less its own index: below 0 where a
+    /// live hop met its last beat late and plays on behind, above 0 where it met it early
+    /// and plays on into the frames past the hop; 0 for a whole dance.
+    pub offset: isize,
 }
 
 impl BeatSync {
@@ -179,21 +182,24 @@ impl BeatSync {
     /// as [`kinematic_beats`] gives them) and `music_beats` (frame indices): the most music
     /// beats matched, ties broken by the least total shift. The first and last frames stay.
     pub fn map(&self, motion_beats: &[usize], music_beats: &[usize], frames: usize) -> TimeMap {
-        self.map_span(motion_beats, music_beats, 0, frames, false)
+        self.map_span(motion_beats, music_beats, 0, frames, frames, false)
     }
 
-    /// The map for output frames `start..frames`, starting at source frame `start`. With
-    /// `free_end`, the last frame may show an earlier source frame: after the last beat met
-    /// late the dance plays on at rate 1, that many frames behind.
+    /// The map for output frames `start..end` of `frames` source frames, starting at source
+    /// frame `start`. With `free_end`, the last output frame may show another source frame:
+    /// after the last beat met the dance plays on at rate 1, behind, or ahead into the
+    /// source frames past `end`.
     fn map_span(
         &self,
         motion_beats: &[usize],
         music_beats: &[usize],
         start: usize,
+        end: usize,
         frames: usize,
         free_end: bool,
     ) -> TimeMap {
-        let last = frames.saturating_sub(1);
+        let last = end.min(frames).saturating_sub(1);
+        let src_last = frames.saturating_sub(1);
         let identity = TimeMap {
             knots: vec![(start.min(last), start.min(last)), (last, last)],
             accent: self.accent,
@@ -202,9 +208,10 @@ impl BeatSync {
             return identity;
         }
         let inside = |f: usize| f > start && f < last;
+        let shown = |k: usize| k > start && k < src_last && (free_end || k < last);
         let mut nodes = vec![(start, start)];
         for &b in music_beats.iter().filter(|&&b| inside(b)) {
-            for &k in motion_beats.iter().filter(|&&k| inside(k)) {
+            for &k in motion_beats.iter().filter(|&&k| shown(k)) {
                 if k.abs_diff(b) <= self.max_shift_frames {
                     nodes.push((b, k));
                 }
@@ -237,9 +244,9 @@ impl BeatSync {
         }
         let Some((i, end)) = (0..nodes.len())
             .filter_map(|i| {
-                let end = self.end_after(nodes[i], i > 0, last, free_end)?;
+                let end = self.end_after(nodes[i], i > 0, last, src_last, free_end)?;
                 let (n, s) = best[i]?;
-                Some(((n, s - (last - end.1) as i64), i, end))
+                Some(((n, s - last.abs_diff(end.1) as i64), i, end))
             })
             .max()
             .map(|(_, i, end)| (i, end))
@@ -259,20 +266,25 @@ impl BeatSync {
         }
     }
 
-    /// The end knot after knot `(b, k)` on a map whose last output frame is `last`: back
-    /// onto the last frame where the rate allows, else (with `free_end`, a beat met late)
-    /// on at rate 1 behind it.
+    /// The end knot after knot `(b, k)` on a map whose last output frame is `last`, of a
+    /// dance whose last source frame is `src_last`: back onto the last frame where the rate
+    /// allows, else (with `free_end`) on at rate 1, behind it or ahead where the source
+    /// reaches.
     fn end_after(
         &self,
         (b, k): (usize, usize),
         beat: bool,
         last: usize,
+        src_last: usize,
         free_end: bool,
     ) -> Option<(usize, usize)> {
-        if self.rate_ok(last - b, last - k, beat, false) {
+        if k < last && self.rate_ok(last - b, last - k, beat, false) {
             Some((last, last))
-        } else if free_end && k <= b && self.rate_ok(last - b, last - b, beat, false) {
-            Some((last, last - (b - k)))
+        } else if free_end
+            && k + (last - b) <= src_last
+            && self.rate_ok(last - b, last - b, beat, false)
+        {
+            Some((last, k + (last - b)))
         } else {
             None
         }
@@ -296,7 +308,7 @@ impl BeatSync {
 
     /// `poses` retimed onto `music_beats` (frame indices into `poses`).
     pub fn apply(&self, poses: &[Pose], music_beats: &[usize]) -> (Vec<Pose>, Synced) {
-        let (map, synced) = self.map_poses(poses, music_beats, 0, false);
+        let (map, synced) = self.map_poses(poses, music_beats, 0, poses.len(), false);
         (retime(poses, &map), synced)
     }
 
@@ -309,17 +321,32 @@ impl BeatSync {
         music_beats: &[usize],
         from: usize,
     ) -> (Vec<Pose>, Synced) {
-        if from >= poses.len() {
+        self.apply_between(poses, music_beats, from, poses.len())
+    }
+
+    /// The frames `from..until` of `poses`, retimed onto `music_beats` as
+    /// [`Self::apply_after`] does; the frames past `until` are not played but count toward
+    /// the speed minima near it, and the hop may end ahead into them.
+    pub fn apply_between(
+        &self,
+        poses: &[Pose],
+        music_beats: &[usize],
+        from: usize,
+        until: usize,
+    ) -> (Vec<Pose>, Synced) {
+        let until = until.min(poses.len());
+        if from >= until {
             return (Vec::new(), Synced::default());
         }
-        let (map, synced) = self.map_poses(poses, music_beats, from, true);
+        let (map, synced) = self.map_poses(poses, music_beats, from, until, true);
         (retime(poses, &map), synced)
     }
 
     /// A whole motion retimed onto `music_beats`; contact labels follow the nearest source
     /// frame.
     pub fn apply_motion(&self, motion: &Motion, music_beats: &[usize]) -> (Motion, Synced) {
-        let (map, synced) = self.map_poses(&motion.poses, music_beats, 0, false);
+        let frames = motion.poses.len();
+        let (map, synced) = self.map_poses(&motion.poses, music_beats, 0, frames, false);
         let contacts = motion.contacts.as_ref().map(|c| {
             (0..motion.poses.len())
                 .map(|t| {
@@ -343,11 +370,19 @@ impl BeatSync {
         poses: &[Pose],
         music_beats: &[usize],
         from: usize,
+        until: usize,
         free_end: bool,
     ) -> (TimeMap, Synced) {
         let positions: Vec<_> = poses.iter().map(joint_positions).collect();
         let motion_beats = kinematic_beats(&positions);
-        let mut map = self.map_span(&motion_beats, music_beats, from, poses.len(), free_end);
+        let mut map = self.map_span(
+            &motion_beats,
+            music_beats,
+            from,
+            until,
+            poses.len(),
+            free_end,
+        );
         if self.closed_loop {
             self.refine(&mut map, &positions, music_beats, free_end);
         }
@@ -355,9 +390,12 @@ impl BeatSync {
             matched: map.matched(),
             beats: music_beats
                 .iter()
-                .filter(|&&b| b >= from && b < poses.len())
+                .filter(|&&b| b >= from && b < until)
                 .count(),
-            behind: map.knots.last().map_or(0, |&(out, src)| out - src),
+            offset: map
+                .knots
+                .last()
+                .map_or(0, |&(out, src)| src as isize - out as isize),
         };
         (map, synced)
     }
@@ -501,6 +539,34 @@ mod tests {
     }
 
     #[test]
+    fn a_hop_with_frames_past_it_ends_ahead_to_meet_a_late_last_dip() {
+        // Beats 6 + 20i; dips 4 frames after each. Beat 146 wants source frame 150.
+        let beats: Vec<usize> = (0..9).map(|i| 6 + 20 * i).collect();
+        let late = swinging(170, 20.0, 10.0);
+        let dip = |dance: &[Pose]| kin(dance).into_iter().find(|&k| k > 140).expect("a dip");
+        let shown = dip(&late) - 146;
+        assert!(
+            (3..=5).contains(&shown),
+            "the source dips {shown} frames late"
+        );
+        let (alone, s0) = UNACCENTED.apply_after(&late[..150], &beats, 75);
+        let (hop, s) = UNACCENTED.apply_between(&late, &beats, 75, 150);
+        assert_eq!(hop.len(), 75);
+        assert_eq!(hop[0], late[75]);
+        assert_eq!(s.beats, 4, "beats 86, 106, 126 and 146");
+        // Beat 86 is too soon after the hop's first frame for the rate to reach its dip.
+        assert_eq!((s0.matched, s.matched), (2, 3), "{s0:?} {s:?}");
+        assert!(s.offset > 0, "it ends ahead: {s:?}");
+        assert_eq!(hop[74], late[(149 + s.offset) as usize]);
+        // Played on from the frame after the last one shown, the dip falls on beat 146.
+        let mut played = late[..75].to_vec();
+        played.extend_from_slice(&hop);
+        played.extend_from_slice(&late[150 + s.offset as usize..]);
+        assert!(dip(&played).abs_diff(146) <= 1, "dip at {}", dip(&played));
+        assert!(dip(&[&late[..75], &alone[..], &late[150..]].concat()) > 147);
+    }
+
+    #[test]
     fn a_segment_reaches_its_knot_at_the_rate_it_says() {
         for (accent_start, accent_end) in [(0.0, 0.0), (0.2, 0.0), (0.0, 0.3), (0.25, 0.25)] {
             let seg = Segment {
@@ -588,7 +654,7 @@ mod tests {
             );
             assert!(s.matched <= s.beats);
             assert_eq!((b[0], b[289]), (dance[0], dance[289]));
-            let (map, _) = BeatSync::default().map_poses(&dance, &beats, 0, false);
+            let (map, _) = BeatSync::default().map_poses(&dance, &beats, 0, dance.len(), false);
             for t in 1..290 {
                 let rate = map.source(t) - map.source(t - 1);
                 assert!(

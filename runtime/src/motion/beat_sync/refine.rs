@@ -38,14 +38,14 @@ impl BeatSync {
         music_beats: &[usize],
         free_end: bool,
     ) {
-        let last = source.len().saturating_sub(1);
+        let src_last = source.len().saturating_sub(1);
         for _ in 0..PASSES {
             let mut changed = false;
             let mut i = 1;
             while i + 1 < map.knots.len() {
                 let (lo, hi) = (map.knots[i - 1].0, map.knots[i + 1].0);
                 let mut best = (local_score(map, source, music_beats, lo, hi), None);
-                for candidate in self.moves(map, i, last, free_end) {
+                for candidate in self.moves(map, i, src_last, free_end) {
                     let score = local_score(&candidate, source, music_beats, lo, hi);
                     if score > best.0 + TIE {
                         best = (score, Some(candidate));
@@ -70,8 +70,9 @@ impl BeatSync {
     }
 
     /// The maps with knot `i` nudged or dropped that keep the rate bounds and shift limit.
-    fn moves(&self, map: &TimeMap, i: usize, last: usize, free_end: bool) -> Vec<TimeMap> {
+    fn moves(&self, map: &TimeMap, i: usize, src_last: usize, free_end: bool) -> Vec<TimeMap> {
         let knots = &map.knots;
+        let (_, last) = map.outputs();
         let ((b0, k0), (b, k)) = (knots[i - 1], knots[i]);
         let first_is_beat = i > 1;
         let next_is_end = i + 2 == knots.len();
@@ -85,7 +86,7 @@ impl BeatSync {
                 None => (knots[i - 1], first_is_beat),
             };
             if next_is_end {
-                out.push(self.end_after(prev.0, prev.1, last, free_end)?);
+                out.push(self.end_after(prev.0, prev.1, last, src_last, free_end)?);
             } else {
                 let ((b1, k1), (bn, kn)) = (prev.0, knots[i + 1]);
                 if bn <= b1 || !self.rate_ok(bn - b1, kn - k1, prev.1, true) {
@@ -121,8 +122,10 @@ fn local_score(
         return 0.0;
     };
     let start = lo.saturating_sub(MARGIN);
-    let end = (hi + MARGIN).min(last);
-    let (first, _) = map.outputs();
+    // The output frame past which the source runs out (at rate 1 after the last knot).
+    let (first, end_out) = map.outputs();
+    let shows_last = (end_out + last).saturating_sub(map.source(end_out).round() as usize);
+    let end = (hi + MARGIN).min(shows_last);
     let points: Vec<Points> = (start..=end)
         .map(|t| {
             if t < first {

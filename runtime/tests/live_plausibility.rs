@@ -12,6 +12,7 @@ use pamd::bus::sim::SimTransport;
 use pamd::bus::{BusConfig, ProtocolBus};
 use pamd::eval::plausibility::PoseScorer;
 use pamd::features::FeatureRow;
+use pamd::live::hop_maker::PREVIEW_FRAMES;
 use pamd::live::{GenerateError, LiveConfig, LiveMode, PlausibilityMonitor, WindowGenerator};
 use pamd::model::{Manifest, Threads, default_dir};
 use pamd::motion::Pose;
@@ -84,8 +85,10 @@ fn twisted_frames_are_counted_and_pulled_before_the_robot() {
     let source = groove.play_as_live();
     let audio = LiveAudio::new(Box::new(source)).unwrap();
     let robot = pamd::robot::load("op3").unwrap();
+    // Without beat sync every later window inpaints exactly 75 frames.
     let config = LiveConfig {
         mode: LiveMode::Lookahead,
+        beat_sync: None,
         ..LiveConfig::default()
     };
     let mut pipeline = pamd::live::start_monitored(
@@ -127,8 +130,9 @@ fn twisted_frames_are_counted_and_pulled_before_the_robot() {
 
     let stats = std::sync::Arc::clone(&pipeline.stats);
     let windows = stats.windows.load(Ordering::Relaxed);
-    // Window 0 delivers frames 0..150, each later one its second half, 75..150: the twist
-    // at 120 is new in every window.
+    // Window 0 generates frames 0..150, each later one 75..150 after its inpainted first
+    // half: the twist at 120 is new in every window, and played (a hop leaves its window's
+    // last PREVIEW_FRAMES to the next).
     assert!(windows >= 2, "{windows} windows");
     assert_eq!(stats.implausible_frames.load(Ordering::Relaxed), windows);
     assert_eq!(stats.pulled_frames.load(Ordering::Relaxed), windows);
@@ -142,7 +146,10 @@ fn twisted_frames_are_counted_and_pulled_before_the_robot() {
     assert!(summary.contains(&format!("{windows} of")), "{summary}");
 
     let dance = pipeline.join();
-    assert_eq!(dance.len() as u64, 150 + 75 * (windows - 1));
+    assert_eq!(
+        dance.len() as u64,
+        (150 - PREVIEW_FRAMES) as u64 + 75 * (windows - 1)
+    );
     assert!(
         dance.iter().all(|p| *p != twisted()),
         "no twisted frame reached the output"

@@ -161,16 +161,17 @@ fn main() -> anyhow::Result<()> {
     println!("BAS per beat by the beat's frame within its hop (after the first window):");
     println!("| frames | beats | unsynced | whole | hop by hop |");
     println!("|---|---|---|---|---|");
-    for bin in 0..places[0].len() {
-        let count = places[0][bin].1.max(1) as f64;
+    let [unsynced, whole, hops] = &places;
+    for (bin, ((u, w), h)) in unsynced.iter().zip(whole).zip(hops).enumerate() {
+        let count = u.1.max(1) as f64;
         println!(
             "| {}–{} | {} | {:.3} | {:.3} | {:.3} |",
             bin * PLACE_BIN,
             (bin + 1) * PLACE_BIN - 1,
-            places[0][bin].1,
-            places[0][bin].0 / count,
-            places[1][bin].0 / count,
-            places[2][bin].0 / count,
+            u.1,
+            u.0 / count,
+            w.0 / count,
+            h.0 / count,
         );
     }
     Ok(())

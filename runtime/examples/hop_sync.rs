@@ -7,7 +7,11 @@
 //! the hop-wise generation on top of this.
 //!
 //!     cargo run --release -p pamd --example hop_sync -- [--seed N] [--preview FRAMES]
-//!         [--beat-sync-open-loop] [--beat-sync-rate R] [--beat-sync-shift F] SONG...
+//!         [--streamed-beats] [--beat-sync-open-loop] [--beat-sync-rate R]
+//!         [--beat-sync-shift F] SONG...
+//!
+//! `--streamed-beats` aims both syncs at the live tracker's beats (as delay mode's hops see
+//! them) instead of the offline beat track; the scores stay against the offline track.
 //!
 //! Columns: BAS − chance unsynced, whole (beats matched), hop by hop (beats matched); then
 //! the mean BAS per beat by where in its hop the beat falls. The model is `PAMD_MODEL` or
@@ -19,7 +23,8 @@ mod common;
 use anyhow::Context;
 use common::{offline_dance, score};
 use pamd::eval::bas::{beat_align_score, kinematic_beats};
-use pamd::features::SAMPLE_RATE;
+use pamd::features::{BEAT, HOP, SAMPLE_RATE, StreamingExtractor, events};
+use pamd::live::LiveConfig;
 use pamd::live::hop_maker::PREVIEW_FRAMES;
 use pamd::motion::Pose;
 use pamd::motion::beat_sync::BeatSync;
@@ -32,6 +37,18 @@ const SECONDS: f64 = 60.0;
 fn margin(dance: &[Pose], beats: &[usize]) -> f64 {
     let s = score(dance, beats);
     s.score - s.chance
+}
+
+/// The live tracker's beats for `samples`, as delay mode's hops see them (the rows it
+/// streams are final once out).
+fn streamed_beats(samples: &[f32]) -> anyhow::Result<Vec<usize>> {
+    let mut extractor = StreamingExtractor::new(LiveConfig::default().tracker);
+    let mut rows = Vec::new();
+    for chunk in samples.chunks(HOP) {
+        extractor.push(chunk, &mut rows)?;
+    }
+    extractor.finish(&mut rows)?;
+    Ok(events(&rows, BEAT.start))
 }
 
 /// Width of the bins of a beat's place in its hop, frames.
@@ -87,12 +104,14 @@ fn hop_by_hop(
 fn main() -> anyhow::Result<()> {
     let mut seed = 0u64;
     let mut preview = PREVIEW_FRAMES;
+    let mut aim_streamed = false;
     let mut sync = BeatSync::default();
     let mut songs = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--preview" => preview = args.next().context("--preview FRAMES")?.parse()?,
+            "--streamed-beats" => aim_streamed = true,
             "--seed" => seed = args.next().context("--seed N")?.parse()?,
             "--beat-sync-open-loop" => sync.closed_loop = false,
             "--beat-sync-rate" => {
@@ -106,7 +125,7 @@ fn main() -> anyhow::Result<()> {
     }
     anyhow::ensure!(
         !songs.is_empty(),
-        "usage: hop_sync [--seed N] [--preview FRAMES] [--beat-sync-open-loop] [--beat-sync-rate R] [--beat-sync-shift F] SONG..."
+        "usage: hop_sync [--seed N] [--preview FRAMES] [--streamed-beats] [--beat-sync-open-loop] [--beat-sync-rate R] [--beat-sync-shift F] SONG..."
     );
     let dir = std::env::var_os("PAMD_MODEL")
         .map(PathBuf::from)
@@ -118,10 +137,16 @@ fn main() -> anyhow::Result<()> {
     for path in &songs {
         let mut samples = pamd::audio::load_mono(path, SAMPLE_RATE)?;
         samples.truncate((SECONDS * f64::from(SAMPLE_RATE)) as usize);
+        let streamed = if aim_streamed {
+            Some(streamed_beats(&samples)?)
+        } else {
+            None
+        };
         let offline = offline_dance(&dir, samples, seed)?;
         let (source, beats, hop) = (offline.motion.poses, offline.beats, offline.window / 2);
-        let (whole, whole_synced) = sync.apply(&source, &beats);
-        let (mut hops, hops_matched) = hop_by_hop(&sync, &source, &beats, hop, preview);
+        let aim = streamed.as_deref().unwrap_or(&beats);
+        let (whole, whole_synced) = sync.apply(&source, aim);
+        let (mut hops, hops_matched) = hop_by_hop(&sync, &source, aim, hop, preview);
         // Hop by hop plays a few frames more or fewer than the whole (each hop that ends
         // behind leaves source frames for later): all three over the shorter.
         let n = hops.len().min(source.len());

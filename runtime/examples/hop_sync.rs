@@ -23,7 +23,7 @@ mod common;
 use anyhow::Context;
 use common::{offline_dance, score};
 use pamd::eval::bas::{beat_align_score, kinematic_beats};
-use pamd::features::{BEAT, HOP, SAMPLE_RATE, StreamingExtractor, events};
+use pamd::features::{BEAT, HOP, StreamingExtractor, events};
 use pamd::live::LiveConfig;
 use pamd::live::hop_maker::PREVIEW_FRAMES;
 use pamd::motion::Pose;
@@ -127,16 +127,13 @@ fn main() -> anyhow::Result<()> {
         !songs.is_empty(),
         "usage: hop_sync [--seed N] [--preview FRAMES] [--streamed-beats] [--beat-sync-open-loop] [--beat-sync-rate R] [--beat-sync-shift F] SONG..."
     );
-    let dir = std::env::var_os("PAMD_MODEL")
-        .map(PathBuf::from)
-        .unwrap_or_else(pamd::model::default_dir);
+    let dir = common::model_dir();
     println!("| song | unsynced | whole (matched) | hop by hop (matched) |");
     println!("|---|---|---|---|");
     let mut sums = [0.0; 3];
     let mut places: [Vec<(f64, usize)>; 3] = Default::default();
     for path in &songs {
-        let mut samples = pamd::audio::load_mono(path, SAMPLE_RATE)?;
-        samples.truncate((SECONDS * f64::from(SAMPLE_RATE)) as usize);
+        let samples = common::load_excerpt(path, SECONDS)?;
         let streamed = if aim_streamed {
             Some(streamed_beats(&samples)?)
         } else {

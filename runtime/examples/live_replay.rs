@@ -14,7 +14,7 @@
 
 use anyhow::Context;
 use pamd::beat::{Octave, TrackerConfig};
-use pamd::features::{BEAT, Extractor, SAMPLE_RATE};
+use pamd::features::{BEAT, Extractor};
 use pamd::live::hop_maker::HopMaker;
 use pamd::live::replay::replay;
 use pamd::live::{LiveConfig, LiveMode};
@@ -84,17 +84,14 @@ fn main() -> anyhow::Result<()> {
         !songs.is_empty(),
         "usage: live_replay [--seconds S] [--seed N] [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] SONG..."
     );
-    let dir = std::env::var_os("PAMD_MODEL")
-        .map(PathBuf::from)
-        .unwrap_or_else(pamd::model::default_dir);
+    let dir = common::model_dir();
     let robot = pamd::robot::load("op3")?;
     println!(
         "| song | offline BAS − chance | offline PFC | synced | lookahead BAS − chance | ratio | synced | on streamed beats | delay BAS − chance | ratio | synced | on streamed beats |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     for path in &songs {
-        let mut samples = pamd::audio::load_mono(path, SAMPLE_RATE)?;
-        samples.truncate((seconds * f64::from(SAMPLE_RATE)) as usize);
+        let samples = common::load_excerpt(path, seconds)?;
         let beats = Extractor::new().offline(&samples)?.events(BEAT.start);
         let (off_dance, off_synced, off_pfc) =
             offline(&dir, &samples, seed, (!no_sync).then_some(sync))?;

@@ -9,7 +9,21 @@ use pamd::model::{Generation, Manifest, Threads};
 use pamd::motion::fk::joint_positions;
 use pamd::motion::{Metadata, Motion, Pose};
 use pamd::sampler::{Generator, SeededNoise, prepare_music};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// The model directory: `PAMD_MODEL`, or the shipped model.
+pub fn model_dir() -> PathBuf {
+    std::env::var_os("PAMD_MODEL")
+        .map(PathBuf::from)
+        .unwrap_or_else(pamd::model::default_dir)
+}
+
+/// The first `seconds` of the song at `path`, mono at the features' sample rate.
+pub fn load_excerpt(path: &Path, seconds: f64) -> anyhow::Result<Vec<f32>> {
+    let mut samples = pamd::audio::load_mono(path, pamd::features::SAMPLE_RATE)?;
+    samples.truncate((seconds * f64::from(pamd::features::SAMPLE_RATE)) as usize);
+    Ok(samples)
+}
 
 /// An offline dance and the music's beats.
 pub struct Offline {

@@ -162,14 +162,16 @@ impl HopMaker {
         if let Some(monitor) = &mut self.monitor {
             report.verdict = monitor.check(&mut window_poses[self.keep.len()..])?;
         }
-        let mut fresh = window_poses[played.clone()].to_vec();
-        if let Some(sync) = &self.sync {
-            let beats = events(&features, BEAT.start);
-            let (timed, synced) =
-                sync.apply_between(&window_poses, &beats, played.start, played.end);
-            fresh = timed;
-            report.synced = synced;
-        }
+        let fresh = match &self.sync {
+            Some(sync) => {
+                let beats = events(&features, BEAT.start);
+                let (timed, synced) =
+                    sync.apply_between(&window_poses, &beats, played.start, played.end);
+                report.synced = synced;
+                timed
+            }
+            None => window_poses[played.clone()].to_vec(),
+        };
         // The next window starts `hop` frames on: the last frames played, then the frames
         // after the last one shown (from `offset` past the hop's end).
         let unshown = played

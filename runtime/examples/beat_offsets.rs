@@ -1,27 +1,104 @@
-//! Live mode's beats against offline generation's, song by song: the beat column that the
-//! streaming extractor's causal tracker writes, beside the offline beat track's, over the
-//! first 60 s. Beat sync aligns a live hop to the first and the score to the second.
+//! Live mode's beats against offline generation's, song by song, over the first 60 s: the
+//! beat column that the streaming extractor's causal tracker writes, and the beats that
+//! re-tracking ([`pamd::beat::retrack`]) gives each delay-mode hop's frames from the rows
+//! heard when the hop is made, beside the offline beat track's. Beat sync aligns a live hop
+//! to the live beats and the score to the offline ones.
 //!
 //!     cargo run --release -p pamd --example beat_offsets -- [--octave kick] SONG...
 //!
 //! `--octave kick` picks the streamed tempo's octave by the kick band instead of the
 //! offline tempogram (the default; see `pamd::beat::tempo::Octave`).
-//! For each song: both beat counts, and for each streamed beat after 5 s the offset in frames
-//! to the nearest offline beat (median, 10th and 90th percentile, share within 3 frames).
+//! For each song: the beat counts, and for the streamed and the re-tracked beats after 5 s
+//! the offset in frames to the nearest offline beat (median, 10th and 90th percentile,
+//! share within 3 frames), and the share of offline beats after 5 s with a live beat within
+//! 3 frames (recall).
 
 use pamd::audio::load_mono;
-use pamd::beat::{Octave, TrackerConfig};
-use pamd::features::{BEAT, Extractor, HOP, SAMPLE_RATE, StreamingExtractor, events};
+use pamd::beat::retrack::retrack;
+use pamd::beat::{Bpm, Octave, TrackerConfig};
+use pamd::features::{BEAT, Extractor, FeatureRow, HOP, SAMPLE_RATE, StreamingExtractor, events};
+use pamd::live::hop_maker::PREVIEW_FRAMES;
 
 const SECONDS: usize = 60;
 /// Streamed beats before this frame are left out: the tracker is still finding the tempo.
 const SETTLED_FRAME: i64 = 150;
 
-fn beat_frames(rows: &[pamd::features::FeatureRow]) -> Vec<i64> {
+/// Frames in a window of the shipped model; a hop is half.
+const WINDOW: usize = 150;
+
+fn beat_frames(rows: &[FeatureRow]) -> Vec<i64> {
     events(rows, BEAT.start)
         .into_iter()
         .map(|t| t as i64)
         .collect()
+}
+
+/// The beats that delay mode's hops re-track for the frames they play: hop k plays frames
+/// `first..needed` (`pamd::live::hop_maker::HopMaker`), made once `needed` rows are heard,
+/// at the tempo the tracker had then (`tempi`: rows heard, tempo).
+fn retracked_beats(rows: &[FeatureRow], tempi: &[(usize, Bpm)]) -> Vec<i64> {
+    let hop = WINDOW / 2;
+    let mut beats = Vec::new();
+    for k in 0.. {
+        let (first, needed) = match k {
+            0 => (0, WINDOW - PREVIEW_FRAMES),
+            k => (
+                k * hop + hop - PREVIEW_FRAMES,
+                k * hop + WINDOW - PREVIEW_FRAMES,
+            ),
+        };
+        if first >= rows.len() {
+            break;
+        }
+        let heard = &rows[..needed.min(rows.len())];
+        let Some(&(_, tempo)) = tempi.iter().rev().find(|(r, _)| *r <= heard.len()) else {
+            continue;
+        };
+        let r = retrack(heard, tempo);
+        beats.extend(
+            r.beats
+                .into_iter()
+                .filter(|t| (first..needed).contains(t))
+                .map(|t| t as i64),
+        );
+    }
+    beats
+}
+
+/// Offsets of `live` beats after the settling time to the nearest `offline` beat, sorted,
+/// and the share of offline beats then with a live beat within 3 frames.
+fn agreement(live: &[i64], offline: &[i64]) -> (Vec<i64>, f64) {
+    let mut offsets: Vec<i64> = live
+        .iter()
+        .filter(|&&b| b >= SETTLED_FRAME)
+        .filter_map(|&b| offline.iter().map(|&o| b - o).min_by_key(|d| d.abs()))
+        .collect();
+    offsets.sort_unstable();
+    let settled: Vec<i64> = offline
+        .iter()
+        .copied()
+        .filter(|&o| o >= SETTLED_FRAME)
+        .collect();
+    let found = settled
+        .iter()
+        .filter(|&&o| live.iter().any(|&b| (b - o).abs() <= 3))
+        .count();
+    (offsets, found as f64 / settled.len().max(1) as f64)
+}
+
+/// Median, p10 / p90, within 3 frames and recall, as table cells.
+fn cells(live: &[i64], offline: &[i64]) -> String {
+    let (offsets, recall) = agreement(live, offline);
+    let at = |q: usize| offsets.get(offsets.len() * q / 100).copied().unwrap_or(0);
+    let within = offsets.iter().filter(|d| d.abs() <= 3).count();
+    format!(
+        "{:+} | {:+} / {:+} | {:.0}% | {:.0}%",
+        at(50),
+        at(10),
+        at(90),
+        100.0 * within as f64 / offsets.len().max(1) as f64,
+        100.0 * recall
+    )
 }
 
 fn main() -> anyhow::Result<()> {
@@ -40,39 +117,35 @@ fn main() -> anyhow::Result<()> {
         "usage: beat_offsets [--octave kick] SONG..."
     );
     println!(
-        "| song | offline beats | streamed beats | median offset | p10 / p90 | within 3 frames |"
+        "| song | offline beats | streamed beats | median offset | p10 / p90 | within 3 frames | recall | re-tracked beats | median offset | p10 / p90 | within 3 frames | recall |"
     );
-    println!("|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     for path in &songs {
         let audio = load_mono(std::path::Path::new(path), SAMPLE_RATE)?;
         let audio = &audio[..audio.len().min(SAMPLE_RATE as usize * SECONDS)];
         let offline = beat_frames(&Extractor::new().offline(audio)?.rows);
         let mut stream = StreamingExtractor::new(config);
         let mut rows = Vec::new();
+        let mut tempi = Vec::new();
         for chunk in audio.chunks(HOP) {
             stream.push(chunk, &mut rows)?;
+            if let Some(t) = stream.tracker().tempo() {
+                tempi.push((rows.len(), t));
+            }
         }
         stream.finish(&mut rows)?;
         let streamed = beat_frames(&rows);
-        let mut offsets: Vec<i64> = streamed
-            .iter()
-            .filter(|&&b| b >= SETTLED_FRAME)
-            .filter_map(|&b| offline.iter().map(|&o| b - o).min_by_key(|d| d.abs()))
-            .collect();
-        offsets.sort_unstable();
-        let at = |q: usize| offsets.get(offsets.len() * q / 100).copied().unwrap_or(0);
-        let within = offsets.iter().filter(|d| d.abs() <= 3).count();
+        let retracked = retracked_beats(&rows, &tempi);
         let name = std::path::Path::new(path)
             .file_name()
             .map_or(path.clone(), |n| n.to_string_lossy().into_owned());
         println!(
-            "| {name} | {} | {} | {:+} | {:+} / {:+} | {:.0}% |",
+            "| {name} | {} | {} | {} | {} | {} |",
             offline.len(),
             streamed.len(),
-            at(50),
-            at(10),
-            at(90),
-            100.0 * within as f64 / offsets.len().max(1) as f64
+            cells(&streamed, &offline),
+            retracked.len(),
+            cells(&retracked, &offline),
         );
     }
     Ok(())

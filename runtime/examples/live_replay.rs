@@ -4,13 +4,14 @@
 //! song's offline beat track.
 //!
 //!     cargo run --release -p pamd --example live_replay -- [--seconds S] [--seed N]
-//!         [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] SONG...
+//!         [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] [--no-retrack] SONG...
 //!
 //! Columns: BAS − chance of the generated human dance (before retargeting), offline's PFC,
 //! the BAS ratio live ÷ offline, the beats beat sync met, and the live dance's BAS against
 //! the streamed beat column it was synced to. The model is `PAMD_MODEL` or the shipped one.
 //! `--octave kick` has the streaming tracker pick its tempo's octave by the kick band
-//! instead of the offline tempogram (`pamd::beat::Octave`).
+//! instead of the offline tempogram (`pamd::beat::Octave`); `--no-retrack` leaves the heard
+//! beats as the streaming tracker announced them (`pamd::beat::retrack`).
 
 use anyhow::Context;
 use pamd::beat::{Octave, TrackerConfig};
@@ -52,6 +53,7 @@ fn main() -> anyhow::Result<()> {
     let mut seed = 0u64;
     let mut sync = BeatSync::default();
     let mut no_sync = false;
+    let mut retrack = true;
     let mut tracker = TrackerConfig::default();
     let mut songs = Vec::new();
     let mut args = std::env::args().skip(1);
@@ -63,6 +65,7 @@ fn main() -> anyhow::Result<()> {
                 sync.max_rate = args.next().context("--beat-sync-rate R")?.parse()?
             }
             "--no-beat-sync" => no_sync = true,
+            "--no-retrack" => retrack = false,
             "--beat-sync-open-loop" => sync.closed_loop = false,
             "--octave" => {
                 anyhow::ensure!(
@@ -82,7 +85,7 @@ fn main() -> anyhow::Result<()> {
     }
     anyhow::ensure!(
         !songs.is_empty(),
-        "usage: live_replay [--seconds S] [--seed N] [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] SONG..."
+        "usage: live_replay [--seconds S] [--seed N] [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] [--no-retrack] SONG..."
     );
     let dir = common::model_dir();
     let robot = pamd::robot::load("op3")?;
@@ -113,6 +116,7 @@ fn main() -> anyhow::Result<()> {
                 mode,
                 beat_sync: (!no_sync).then_some(sync),
                 tracker,
+                retrack_beats: retrack,
                 ..LiveConfig::default()
             };
             let windows = ModelWindows::load(&dir, Threads(1), seed)?;
@@ -122,7 +126,8 @@ fn main() -> anyhow::Result<()> {
                 config.beat_sync,
                 robot.clone(),
                 config.legs,
-            );
+            )
+            .with_retracking(config.retrack_beats);
             let live = replay(&samples, &mut maker, config)
                 .with_context(|| format!("replaying {}", path.display()))?;
             let s = score(&live.dance, &beats);

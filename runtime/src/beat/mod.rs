@@ -9,10 +9,12 @@
 //! each beat as its frame arrives, never later and never using the future. Confidence is the tempo comb's
 //! strength times the phase contrast times how stable the tempo has been.
 //! The offline DP tracker that EDGE's training features use is
-//! [`crate::features::beat_track`]; this one trades its hindsight for zero latency.
+//! [`crate::features::beat_track`]; this one trades its hindsight for zero latency, and
+//! [`retrack`] gives some of the hindsight back to live hops made after their music is heard.
 
 pub mod bands;
 pub mod phase;
+pub mod retrack;
 pub mod tempo;
 pub mod units;
 

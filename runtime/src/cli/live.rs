@@ -55,6 +55,10 @@ pub struct LiveArgs {
     /// Keep the model's timing: do not move each hop's speed minima onto the beats.
     #[arg(long)]
     no_beat_sync: bool,
+    /// Use the heard beats as the streaming tracker announced them, without re-tracking
+    /// them with hindsight before each window.
+    #[arg(long)]
+    no_retrack: bool,
     /// Model directory (its manifest.toml); default: the shipped model.
     #[arg(long, env = "PAMD_MODEL")]
     model: Option<PathBuf>,
@@ -185,6 +189,7 @@ pub fn run_with(
         delay_s: args.delay,
         legs: args.legs,
         beat_sync: (!args.no_beat_sync).then(BeatSync::default),
+        retrack_beats: !args.no_retrack,
         ..LiveConfig::default()
     };
     let stop = Arc::new(AtomicBool::new(false));

@@ -2,7 +2,8 @@
 //! programming): the envelope over its standard deviation, smoothed by a Gaussian a beat
 //! wide, then the best path of beats spaced near the tempo's period, penalised by
 //! `tightness * log(gap / period)^2`, back-tracked from the last strong local maximum,
-//! with weak beats at the ends trimmed.
+//! with weak beats at the ends trimmed. [`beat_track_to_end`] runs the same programme on
+//! an envelope still being heard.
 
 /// Rounds half to even, as numpy does.
 fn round_even(x: f64) -> f64 {
@@ -14,62 +15,142 @@ fn round_even(x: f64) -> f64 {
     }
 }
 
+/// The dynamic programme's tables over an envelope: shared by the offline track and the
+/// live re-tracking, which differ only in where the path ends and which end is trimmed.
+struct Programme {
+    /// The smoothed, normalised envelope.
+    localscore: Vec<f64>,
+    /// Best score of a beat path ending at each frame.
+    cumscore: Vec<f64>,
+    /// Each frame's previous beat on that path (-1: none).
+    backlink: Vec<i64>,
+    /// The tempo's period, frames.
+    fpb: f64,
+}
+
+impl Programme {
+    /// The tables for `env` at `bpm`, or `None` where there is nothing to track.
+    fn new(env: &[f32], bpm: f64, frame_rate: f64, tightness: f64) -> Option<Self> {
+        let n = env.len();
+        if n < 2 || !env.iter().any(|&e| e != 0.0) || bpm <= 0.0 {
+            return None;
+        }
+        let mean = env.iter().map(|&e| e as f64).sum::<f64>() / n as f64;
+        let var = env.iter().map(|&e| (e as f64 - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+        let norm = var.sqrt() + f32::MIN_POSITIVE as f64;
+        let onsets: Vec<f64> = env.iter().map(|&e| e as f64 / norm).collect();
+
+        let fpb = round_even(frame_rate * 60.0 / bpm);
+        let window: Vec<f64> = (-(fpb as i64)..=fpb as i64)
+            .map(|k| (-0.5 * (k as f64 * 32.0 / fpb).powi(2)).exp())
+            .collect();
+        let k_len = window.len();
+        let half = k_len / 2;
+        let localscore: Vec<f64> = (0..n)
+            .map(|i| {
+                let lo = (i + half + 1).saturating_sub(n);
+                let hi = (i + half).min(k_len);
+                (lo..hi).map(|k| window[k] * onsets[i + half - k]).sum()
+            })
+            .collect();
+
+        let max_score = localscore.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let threshold = 0.01 * max_score;
+        let mut backlink = vec![-1i64; n];
+        let mut cumscore = vec![0.0f64; n];
+        let mut first_beat = true;
+        let near = round_even(fpb / 2.0) as i64;
+        let far = 2 * fpb as i64;
+        for i in 0..n {
+            let mut best = (f64::NEG_INFINITY, -1i64);
+            let mut loc = i as i64 - near;
+            while loc >= i as i64 - far && loc >= 0 {
+                let gap = (i as i64 - loc) as f64;
+                let score = cumscore[loc as usize] - tightness * (gap.ln() - fpb.ln()).powi(2);
+                if score > best.0 {
+                    best = (score, loc);
+                }
+                loc -= 1;
+            }
+            cumscore[i] = if best.1 >= 0 {
+                localscore[i] + best.0
+            } else {
+                localscore[i]
+            };
+            if first_beat && localscore[i] < threshold {
+                backlink[i] = -1;
+            } else {
+                backlink[i] = best.1;
+                first_beat = false;
+            }
+        }
+        Some(Self {
+            localscore,
+            cumscore,
+            backlink,
+            fpb,
+        })
+    }
+
+    /// The beats of the path that ends on `tail`, as a mask over frames.
+    fn back_from(&self, tail: usize) -> Vec<bool> {
+        let mut beats = vec![false; self.cumscore.len()];
+        let mut at = tail as i64;
+        while at >= 0 {
+            beats[at as usize] = true;
+            at = self.backlink[at as usize];
+        }
+        beats
+    }
+
+    /// Drops the beats at the start (and at the end, if `end`) whose local score is under
+    /// half the RMS of the (Hann-5 smoothed) local score at the beats.
+    fn trim(&self, beats: &mut [bool], end: bool) {
+        let localscore = &self.localscore;
+        let n = beats.len();
+        let at_beats: Vec<f64> = (0..n)
+            .filter(|&i| beats[i])
+            .map(|i| localscore[i])
+            .collect();
+        let hann5 = [0.0, 0.5, 1.0, 0.5, 0.0];
+        let full: Vec<f64> = (0..at_beats.len() + 4)
+            .map(|m| {
+                (0..5)
+                    .filter(|&j| m >= j && m - j < at_beats.len())
+                    .map(|j| hann5[j] * at_beats[m - j])
+                    .sum()
+            })
+            .collect();
+        let smooth = &full[2.min(full.len())..(n + 2).min(full.len())];
+        let rms = if smooth.is_empty() {
+            0.0
+        } else {
+            (smooth.iter().map(|s| s * s).sum::<f64>() / smooth.len() as f64).sqrt()
+        };
+        let trim = 0.5 * rms;
+        for i in 0..n {
+            if localscore[i] > trim {
+                break;
+            }
+            beats[i] = false;
+        }
+        if end {
+            for i in (0..n).rev() {
+                if localscore[i] > trim {
+                    break;
+                }
+                beats[i] = false;
+            }
+        }
+    }
+}
+
 /// Beat frames of `env` for a tempo of `bpm` at `frame_rate` frames a second.
 pub fn beat_track(env: &[f32], bpm: f64, frame_rate: f64, tightness: f64) -> Vec<usize> {
-    let n = env.len();
-    if n < 2 || !env.iter().any(|&e| e != 0.0) || bpm <= 0.0 {
+    let Some(dp) = Programme::new(env, bpm, frame_rate, tightness) else {
         return Vec::new();
-    }
-    let mean = env.iter().map(|&e| e as f64).sum::<f64>() / n as f64;
-    let var = env.iter().map(|&e| (e as f64 - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
-    let norm = var.sqrt() + f32::MIN_POSITIVE as f64;
-    let onsets: Vec<f64> = env.iter().map(|&e| e as f64 / norm).collect();
-
-    let fpb = round_even(frame_rate * 60.0 / bpm);
-    let window: Vec<f64> = (-(fpb as i64)..=fpb as i64)
-        .map(|k| (-0.5 * (k as f64 * 32.0 / fpb).powi(2)).exp())
-        .collect();
-    let k_len = window.len();
-    let half = k_len / 2;
-    let localscore: Vec<f64> = (0..n)
-        .map(|i| {
-            let lo = (i + half + 1).saturating_sub(n);
-            let hi = (i + half).min(k_len);
-            (lo..hi).map(|k| window[k] * onsets[i + half - k]).sum()
-        })
-        .collect();
-
-    let max_score = localscore.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    let threshold = 0.01 * max_score;
-    let mut backlink = vec![-1i64; n];
-    let mut cumscore = vec![0.0f64; n];
-    let mut first_beat = true;
-    let near = round_even(fpb / 2.0) as i64;
-    let far = 2 * fpb as i64;
-    for i in 0..n {
-        let mut best = (f64::NEG_INFINITY, -1i64);
-        let mut loc = i as i64 - near;
-        while loc >= i as i64 - far && loc >= 0 {
-            let gap = (i as i64 - loc) as f64;
-            let score = cumscore[loc as usize] - tightness * (gap.ln() - fpb.ln()).powi(2);
-            if score > best.0 {
-                best = (score, loc);
-            }
-            loc -= 1;
-        }
-        cumscore[i] = if best.1 >= 0 {
-            localscore[i] + best.0
-        } else {
-            localscore[i]
-        };
-        if first_beat && localscore[i] < threshold {
-            backlink[i] = -1;
-        } else {
-            backlink[i] = best.1;
-            first_beat = false;
-        }
-    }
-
+    };
+    let (n, cumscore) = (env.len(), &dp.cumscore);
     // The last local maximum of the cumulative score above half the median local maximum.
     let is_max = |i: usize| {
         if i + 1 == n {
@@ -89,48 +170,26 @@ pub fn beat_track(env: &[f32], bpm: f64, frame_rate: f64, tightness: f64) -> Vec
         .rev()
         .find(|&i| is_max(i) && cumscore[i] >= 0.5 * median)
         .unwrap_or(n - 1);
+    let mut beats = dp.back_from(tail);
+    dp.trim(&mut beats, true);
+    (0..n).filter(|&i| beats[i]).collect()
+}
 
-    let mut beats = vec![false; n];
-    let mut at = tail as i64;
-    while at >= 0 {
-        beats[at as usize] = true;
-        at = backlink[at as usize];
-    }
-
-    // Trim: frames at either end whose local score is under half the RMS of the
-    // (Hann-5 smoothed) local score at the beats.
-    let at_beats: Vec<f64> = (0..n)
-        .filter(|&i| beats[i])
-        .map(|i| localscore[i])
-        .collect();
-    let hann5 = [0.0, 0.5, 1.0, 0.5, 0.0];
-    let full: Vec<f64> = (0..at_beats.len() + 4)
-        .map(|m| {
-            (0..5)
-                .filter(|&j| m >= j && m - j < at_beats.len())
-                .map(|j| hann5[j] * at_beats[m - j])
-                .sum()
-        })
-        .collect();
-    let smooth = &full[2.min(full.len())..(n + 2).min(full.len())];
-    let rms = if smooth.is_empty() {
-        0.0
-    } else {
-        (smooth.iter().map(|s| s * s).sum::<f64>() / smooth.len() as f64).sqrt()
+/// The same dynamic programme for an envelope that is still being heard: the path ends on
+/// the best-scoring frame of the last beat period instead of the last strong maximum, and
+/// only the start is trimmed, so the latest beats are kept. Live mode re-tracks with it
+/// each hop, marking the beats of what it has heard with hindsight.
+pub fn beat_track_to_end(env: &[f32], bpm: f64, frame_rate: f64, tightness: f64) -> Vec<usize> {
+    let Some(dp) = Programme::new(env, bpm, frame_rate, tightness) else {
+        return Vec::new();
     };
-    let trim = 0.5 * rms;
-    for i in 0..n {
-        if localscore[i] > trim {
-            break;
-        }
-        beats[i] = false;
-    }
-    for i in (0..n).rev() {
-        if localscore[i] > trim {
-            break;
-        }
-        beats[i] = false;
-    }
+    let n = env.len();
+    let from = n.saturating_sub(dp.fpb.max(1.0) as usize);
+    let tail = (from..n)
+        .max_by(|&a, &b| dp.cumscore[a].total_cmp(&dp.cumscore[b]))
+        .unwrap_or(n - 1);
+    let mut beats = dp.back_from(tail);
+    dp.trim(&mut beats, false);
     (0..n).filter(|&i| beats[i]).collect()
 }
 

@@ -11,7 +11,9 @@
 use super::generator::{GenerateError, WindowGenerator};
 use super::lookahead::window_features;
 use super::plausibility::{PlausibilityMonitor, WindowVerdict};
-use crate::features::{BEAT, FeatureRow, events};
+use crate::beat::Bpm;
+use crate::beat::retrack::retrack;
+use crate::features::{BEAT, FRAME_RATE, FeatureRow, events};
 use crate::motion::beat_sync::{BeatSync, Synced};
 use crate::motion::{Pose, fk};
 use crate::retarget::human::HumanFrame;
@@ -56,6 +58,8 @@ pub struct HopMaker {
     sync: Option<BeatSync>,
     robot: Robot,
     legs: LegMode,
+    /// Re-track the heard beats with hindsight before each window ([`crate::beat::retrack`]).
+    retrack: bool,
     /// The next window's first frames, inpainted: the last frames played and the frames
     /// after the last one shown.
     keep: Vec<Pose>,
@@ -88,10 +92,18 @@ impl HopMaker {
             sync,
             robot,
             legs,
+            retrack: false,
             keep: Vec::new(),
             humans: Vec::new(),
             next: 0,
         }
+    }
+
+    /// Re-track the heard beats with hindsight before each window, so the window's features
+    /// and beat sync see beats placed as the offline track places them.
+    pub fn with_retracking(mut self, on: bool) -> Self {
+        self.retrack = on;
+        self
     }
 
     /// Frames in a window.
@@ -144,7 +156,16 @@ impl HopMaker {
         let k = self.next;
         let window = self.window();
         let hop = self.hop();
-        let features = window_features(heard, k * hop, window, beat_period_frames);
+        let retracked = beat_period_frames
+            .filter(|_| self.retrack)
+            .map(|p| retrack(heard, Bpm::from_period(p, FRAME_RATE)));
+        let features = window_features(
+            heard,
+            k * hop,
+            window,
+            beat_period_frames,
+            retracked.as_ref(),
+        );
         let mut window_poses = self.generator.generate(&features, &self.keep)?;
         if window_poses.len() != window {
             return Err(GenerateError::Shape {
@@ -214,7 +235,7 @@ impl HopMaker {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::features::FEATURE_DIM;
+    use crate::features::{FEATURE_DIM, ONSET};
     use glam::Vec3;
     use std::sync::{Arc, Mutex};
 
@@ -225,6 +246,7 @@ mod tests {
     /// What the fake generator was given and gave, window by window.
     #[derive(Default)]
     struct Log {
+        features: Vec<Vec<FeatureRow>>,
         keeps: Vec<Vec<Pose>>,
         windows: Vec<Vec<Pose>>,
     }
@@ -240,10 +262,11 @@ mod tests {
 
         fn generate(
             &mut self,
-            _: &[FeatureRow],
+            features: &[FeatureRow],
             keep: &[Pose],
         ) -> Result<Vec<Pose>, GenerateError> {
             let mut log = self.0.lock().expect("log");
+            log.features.push(features.to_vec());
             let start = 75 * log.windows.len();
             let mut out = keep.to_vec();
             let mut x = keep.last().map_or(0.0, |p| p.root.x);
@@ -311,5 +334,46 @@ mod tests {
             offsets.iter().any(|&o| o != 0),
             "no hop ended off: {offsets:?}"
         );
+    }
+
+    #[test]
+    fn re_tracking_puts_a_windows_heard_beats_on_the_onsets() {
+        // Onsets every 20 frames from 6; the live tracker announced its beats half a beat
+        // late, on 16.
+        let mut rows = vec![[0.0f32; FEATURE_DIM]; 300];
+        for (t, row) in rows.iter_mut().enumerate() {
+            row[ONSET.start] = if t % 20 == 6 { 1.0 } else { 0.05 };
+            row[BEAT.start] = if t % 20 == 16 { 1.0 } else { 0.0 };
+        }
+        for (on, phase, count) in [(false, 16, 8), (true, 6, 7)] {
+            let log = Arc::new(Mutex::new(Log::default()));
+            let robot = crate::robot::load("op3").expect("op3");
+            let mut maker = HopMaker::new(
+                Box::new(Swinging(log.clone())),
+                None,
+                None,
+                robot,
+                LegMode::Stance,
+            )
+            .with_retracking(on);
+            let (mut poses, mut angles) = (Vec::new(), Vec::new());
+            for k in 0..2 {
+                let heard = &rows[..maker.rows_needed(k)];
+                maker
+                    .make(heard, Some(BEAT_PERIOD as f64), &mut poses, &mut angles)
+                    .expect("hop");
+            }
+            let log = log.lock().expect("log");
+            // Window 1 covers frames 75..225, heard to 215, the rest predicted by bars.
+            let beats: Vec<usize> = events(&log.features[1], BEAT.start)
+                .into_iter()
+                .map(|t| t + 75)
+                .collect();
+            assert_eq!(beats.len(), count, "retracking {on}: {beats:?}");
+            assert!(
+                beats.iter().all(|b| b % 20 == phase),
+                "retracking {on}: {beats:?}"
+            );
+        }
     }
 }

@@ -52,6 +52,8 @@ pub struct LiveConfig {
     pub beat_sync: Option<BeatSync>,
     /// The streaming beat tracker's settings.
     pub tracker: TrackerConfig,
+    /// Re-track the heard beats with hindsight before each window ([`crate::beat::retrack`]).
+    pub retrack_beats: bool,
 }
 
 impl LiveConfig {
@@ -74,6 +76,7 @@ impl Default for LiveConfig {
             legs: LegMode::Stance,
             beat_sync: Some(BeatSync::default()),
             tracker: TrackerConfig::default(),
+            retrack_beats: true,
         }
     }
 }
@@ -219,7 +222,8 @@ pub fn start_monitored(
     let generation = std::thread::Builder::new()
         .name("pamd-live-generate".into())
         .spawn(move || {
-            let maker = HopMaker::new(generator, monitor, config.beat_sync, robot, config.legs);
+            let maker = HopMaker::new(generator, monitor, config.beat_sync, robot, config.legs)
+                .with_retracking(config.retrack_beats);
             let mut g = Generation {
                 maker,
                 config,

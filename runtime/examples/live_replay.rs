@@ -120,14 +120,7 @@ fn main() -> anyhow::Result<()> {
                 ..LiveConfig::default()
             };
             let windows = ModelWindows::load(&dir, Threads(1), seed)?;
-            let mut maker = HopMaker::new(
-                Box::new(windows),
-                None,
-                config.beat_sync,
-                robot.clone(),
-                config.legs,
-            )
-            .with_retracking(config.retrack_beats);
+            let mut maker = HopMaker::new(Box::new(windows), None, robot.clone(), &config);
             let live = replay(&samples, &mut maker, config)
                 .with_context(|| format!("replaying {}", path.display()))?;
             let s = score(&live.dance, &beats);

@@ -175,7 +175,7 @@ fn run(mode: LiveMode, beat_sync: Option<BeatSync>) {
             log: Arc::new(Mutex::new(Vec::new())),
             windows: 0,
         };
-        let mut maker = HopMaker::new(Box::new(generator), None, beat_sync, robot, config.legs);
+        let mut maker = HopMaker::new(Box::new(generator), None, robot, &config);
         let replayed = replay(&samples, &mut maker, config).unwrap();
         assert_eq!(replayed.dance.len(), dance.len());
         assert!(

@@ -8,6 +8,7 @@
 //! end ahead into them. They are kept, from the first one not shown, as the start of the
 //! next hop, so the frames sync planned against are the frames that play.
 
+use super::LiveConfig;
 use super::generator::{GenerateError, WindowGenerator};
 use super::lookahead::window_features;
 use super::plausibility::{PlausibilityMonitor, WindowVerdict};
@@ -78,32 +79,25 @@ impl std::fmt::Debug for HopMaker {
 }
 
 impl HopMaker {
-    /// Hops from `generator` for `robot`, scored by `monitor` and retimed by `sync` if given.
+    /// Hops from `generator` for `robot`, scored by `monitor` if given, with `config`'s beat
+    /// sync, beat re-tracking and leg mode.
     pub fn new(
         generator: Box<dyn WindowGenerator>,
         monitor: Option<PlausibilityMonitor>,
-        sync: Option<BeatSync>,
         robot: Robot,
-        legs: LegMode,
+        config: &LiveConfig,
     ) -> Self {
         HopMaker {
             generator,
             monitor,
-            sync,
+            sync: config.beat_sync,
             robot,
-            legs,
-            retrack: false,
+            legs: config.legs,
+            retrack: config.retrack_beats,
             keep: Vec::new(),
             humans: Vec::new(),
             next: 0,
         }
-    }
-
-    /// Re-track the heard beats with hindsight before each window, so the window's features
-    /// and beat sync see beats placed as the offline track places them.
-    pub fn with_retracking(mut self, on: bool) -> Self {
-        self.retrack = on;
-        self
     }
 
     /// Frames in a window.
@@ -288,13 +282,11 @@ mod tests {
     fn each_hop_starts_on_the_frame_after_the_last_one_shown() {
         let log = Arc::new(Mutex::new(Log::default()));
         let robot = crate::robot::load("op3").expect("op3");
-        let mut maker = HopMaker::new(
-            Box::new(Swinging(log.clone())),
-            None,
-            Some(BeatSync::default()),
-            robot,
-            LegMode::Stance,
-        );
+        let config = LiveConfig {
+            retrack_beats: false,
+            ..LiveConfig::default()
+        };
+        let mut maker = HopMaker::new(Box::new(Swinging(log.clone())), None, robot, &config);
         let mut rows = vec![[0.0f32; FEATURE_DIM]; 900];
         for row in rows.iter_mut().skip(FIRST_BEAT).step_by(BEAT_PERIOD) {
             row[BEAT.start] = 1.0;
@@ -348,14 +340,12 @@ mod tests {
         for (on, phase, count) in [(false, 16, 8), (true, 6, 7)] {
             let log = Arc::new(Mutex::new(Log::default()));
             let robot = crate::robot::load("op3").expect("op3");
-            let mut maker = HopMaker::new(
-                Box::new(Swinging(log.clone())),
-                None,
-                None,
-                robot,
-                LegMode::Stance,
-            )
-            .with_retracking(on);
+            let config = LiveConfig {
+                beat_sync: None,
+                retrack_beats: on,
+                ..LiveConfig::default()
+            };
+            let mut maker = HopMaker::new(Box::new(Swinging(log.clone())), None, robot, &config);
             let (mut poses, mut angles) = (Vec::new(), Vec::new());
             for k in 0..2 {
                 let heard = &rows[..maker.rows_needed(k)];

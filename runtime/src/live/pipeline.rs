@@ -222,8 +222,7 @@ pub fn start_monitored(
     let generation = std::thread::Builder::new()
         .name("pamd-live-generate".into())
         .spawn(move || {
-            let maker = HopMaker::new(generator, monitor, config.beat_sync, robot, config.legs)
-                .with_retracking(config.retrack_beats);
+            let maker = HopMaker::new(generator, monitor, robot, &config);
             let mut g = Generation {
                 maker,
                 config,

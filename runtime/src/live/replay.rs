@@ -155,9 +155,10 @@ mod tests {
         let robot = crate::robot::load("op3").expect("op3");
         let config = LiveConfig {
             mode,
+            beat_sync: None,
             ..LiveConfig::default()
         };
-        let mut maker = HopMaker::new(Box::new(Still), None, None, robot, config.legs);
+        let mut maker = HopMaker::new(Box::new(Still), None, robot, &config);
         replay(&groove.render(), &mut maker, config).expect("replay")
     }
 

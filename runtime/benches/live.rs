@@ -48,7 +48,7 @@ use pamd::eval::plausibility::{PoseScorer, threshold_of};
 use pamd::eval::robot_beats::robot_alignment;
 use pamd::eval::tracking::read_recording;
 use pamd::features::{BEAT, Extractor, FRAME_RATE, FeatureRow, ONSET, SAMPLE_RATE};
-use pamd::live::hop_maker::PREVIEW_FRAMES;
+use pamd::live::hop_maker::HopSchedule;
 use pamd::live::hops::HopBuffer;
 use pamd::live::{GenerateError, LiveConfig, LiveMode, PlausibilityMonitor, WindowGenerator};
 use pamd::model::{Generation, Manifest, Threads};
@@ -268,11 +268,7 @@ fn live_run(
     let hop = window / 2;
     let latency_s = event_s.and_then(|e| {
         let k = calls.iter().position(|c| c.heard_music)?;
-        let first_new = if k == 0 {
-            0
-        } else {
-            k * hop + hop - PREVIEW_FRAMES
-        };
+        let first_new = HopSchedule { window }.first_new_frame(k);
         // The first frame of it played (a late window's earliest frames are skipped).
         let at = played.get(first_new..)?.iter().flatten().next().copied()?;
         Some((at - music_start).as_secs_f64() - e)

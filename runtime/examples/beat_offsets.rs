@@ -17,14 +17,14 @@ use pamd::audio::load_mono;
 use pamd::beat::retrack::retrack;
 use pamd::beat::{Bpm, Octave, TrackerConfig};
 use pamd::features::{BEAT, Extractor, FeatureRow, HOP, SAMPLE_RATE, StreamingExtractor, events};
-use pamd::live::hop_maker::PREVIEW_FRAMES;
+use pamd::live::hop_maker::HopSchedule;
 
 const SECONDS: usize = 60;
 /// Streamed beats before this frame are left out: the tracker is still finding the tempo.
 const SETTLED_FRAME: i64 = 150;
 
-/// Frames in a window of the shipped model; a hop is half.
-const WINDOW: usize = 150;
+/// Live mode's hops for the shipped model's windows of 150 frames.
+const HOPS: HopSchedule = HopSchedule { window: 150 };
 
 fn beat_frames(rows: &[FeatureRow]) -> Vec<i64> {
     events(rows, BEAT.start)
@@ -34,19 +34,12 @@ fn beat_frames(rows: &[FeatureRow]) -> Vec<i64> {
 }
 
 /// The beats that delay mode's hops re-track for the frames they play: hop k plays frames
-/// `first..needed` (`pamd::live::hop_maker::HopMaker`), made once `needed` rows are heard,
-/// at the tempo the tracker had then (`tempi`: rows heard, tempo).
+/// `first..needed` ([`HopSchedule`]), made once `needed` rows are heard, at the tempo the
+/// tracker had then (`tempi`: rows heard, tempo).
 fn retracked_beats(rows: &[FeatureRow], tempi: &[(usize, Bpm)]) -> Vec<i64> {
-    let hop = WINDOW / 2;
     let mut beats = Vec::new();
     for k in 0.. {
-        let (first, needed) = match k {
-            0 => (0, WINDOW - PREVIEW_FRAMES),
-            k => (
-                k * hop + hop - PREVIEW_FRAMES,
-                k * hop + WINDOW - PREVIEW_FRAMES,
-            ),
-        };
+        let (first, needed) = (HOPS.first_new_frame(k), HOPS.rows_needed(k));
         if first >= rows.len() {
             break;
         }

@@ -92,15 +92,17 @@ impl Programme {
         })
     }
 
-    /// The beats of the path that ends on `tail`, as a mask over frames.
-    fn back_from(&self, tail: usize) -> Vec<bool> {
+    /// The beat frames of the path that ends on `tail`, trimmed at the start (and at the
+    /// end, if `trim_end`).
+    fn beats(&self, tail: usize, trim_end: bool) -> Vec<usize> {
         let mut beats = vec![false; self.cumscore.len()];
         let mut at = tail as i64;
         while at >= 0 {
             beats[at as usize] = true;
             at = self.backlink[at as usize];
         }
-        beats
+        self.trim(&mut beats, trim_end);
+        (0..beats.len()).filter(|&i| beats[i]).collect()
     }
 
     /// Drops the beats at the start (and at the end, if `end`) whose local score is under
@@ -170,9 +172,7 @@ pub fn beat_track(env: &[f32], bpm: f64, frame_rate: f64, tightness: f64) -> Vec
         .rev()
         .find(|&i| is_max(i) && cumscore[i] >= 0.5 * median)
         .unwrap_or(n - 1);
-    let mut beats = dp.back_from(tail);
-    dp.trim(&mut beats, true);
-    (0..n).filter(|&i| beats[i]).collect()
+    dp.beats(tail, true)
 }
 
 /// The same dynamic programme for an envelope that is still being heard: the path ends on
@@ -188,9 +188,7 @@ pub fn beat_track_to_end(env: &[f32], bpm: f64, frame_rate: f64, tightness: f64)
     let tail = (from..n)
         .max_by(|&a, &b| dp.cumscore[a].total_cmp(&dp.cumscore[b]))
         .unwrap_or(n - 1);
-    let mut beats = dp.back_from(tail);
-    dp.trim(&mut beats, false);
-    (0..n).filter(|&i| beats[i]).collect()
+    dp.beats(tail, false)
 }
 
 #[cfg(test)]

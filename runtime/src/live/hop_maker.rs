@@ -49,10 +49,47 @@ pub struct HopReport {
 /// whole-dance sync in `examples/hop_sync` (81% and 79%, against 51% with none).
 pub const PREVIEW_FRAMES: usize = 10;
 
-/// Makes hops in order. Window k covers frames [k·hop, k·hop + window). Hop 0 plays the
-/// first window but its last [`PREVIEW_FRAMES`]; hop k > 0 plays the `hop` frames of window
-/// k from (k + 1)·hop − [`PREVIEW_FRAMES`]. Window k inpaints what comes before that: the
-/// frames hop k − 1 played, then the frames of window k − 1 after the last one it showed.
+/// Which frames each hop plays. Window k covers frames [k·hop, k·hop + window). Hop 0 plays
+/// the first window but its last [`PREVIEW_FRAMES`]; hop k > 0 plays the `hop` frames of
+/// window k from (k + 1)·hop − [`PREVIEW_FRAMES`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HopSchedule {
+    /// Frames in a window.
+    pub window: usize,
+}
+
+impl HopSchedule {
+    /// Frames a hop after the first plays: half a window.
+    pub fn hop(self) -> usize {
+        self.window / 2
+    }
+
+    /// The window frames hop `k` plays, from its first.
+    pub fn played(self, k: usize) -> std::ops::Range<usize> {
+        let (window, hop) = (self.window, self.hop());
+        let preview = PREVIEW_FRAMES.min(hop);
+        if k == 0 {
+            0..window - preview
+        } else {
+            hop - preview..window - preview
+        }
+    }
+
+    /// First frame of hop `k`, from the music's start.
+    pub fn first_new_frame(self, k: usize) -> usize {
+        k * self.hop() + self.played(k).start
+    }
+
+    /// Feature rows the frames hop `k` plays reach, counted from the music's start; the rows
+    /// of its window's preview are predicted where they are not heard yet.
+    pub fn rows_needed(self, k: usize) -> usize {
+        k * self.hop() + self.played(k).end
+    }
+}
+
+/// Makes hops in order, as [`HopSchedule`] places them. Window k inpaints what comes before
+/// hop k: the frames hop k − 1 played, then the frames of window k − 1 after the last one it
+/// showed.
 pub struct HopMaker {
     generator: Box<dyn WindowGenerator>,
     monitor: Option<PlausibilityMonitor>,
@@ -105,20 +142,16 @@ impl HopMaker {
         self.generator.window_frames()
     }
 
-    /// Frames a hop after the first plays: half a window.
-    pub fn hop(&self) -> usize {
-        self.window() / 2
+    /// Which frames each hop plays, for this generator's windows.
+    pub fn schedule(&self) -> HopSchedule {
+        HopSchedule {
+            window: self.window(),
+        }
     }
 
-    /// The window frames hop `k` plays, from its first.
-    fn played(&self, k: usize) -> std::ops::Range<usize> {
-        let (window, hop) = (self.window(), self.hop());
-        let preview = PREVIEW_FRAMES.min(hop);
-        if k == 0 {
-            0..window - preview
-        } else {
-            hop - preview..window - preview
-        }
+    /// Frames a hop after the first plays: half a window.
+    pub fn hop(&self) -> usize {
+        self.schedule().hop()
     }
 
     /// The hop to be made next.
@@ -126,15 +159,14 @@ impl HopMaker {
         self.next
     }
 
-    /// First frame of hop `k`.
+    /// First frame of hop `k` ([`HopSchedule::first_new_frame`]).
     pub fn first_new_frame(&self, k: usize) -> usize {
-        k * self.hop() + self.played(k).start
+        self.schedule().first_new_frame(k)
     }
 
-    /// Feature rows the frames hop `k` plays reach, counted from the music's start; the rows
-    /// of its window's preview are predicted where they are not heard yet.
+    /// Feature rows the frames hop `k` plays reach ([`HopSchedule::rows_needed`]).
     pub fn rows_needed(&self, k: usize) -> usize {
-        k * self.hop() + self.played(k).end
+        self.schedule().rows_needed(k)
     }
 
     /// Make the next hop from the rows `heard` so far and the tracker's beat period
@@ -169,7 +201,7 @@ impl HopMaker {
             .into());
         }
         window_poses[..self.keep.len()].copy_from_slice(&self.keep);
-        let played = self.played(k);
+        let played = self.schedule().played(k);
         let mut report = HopReport {
             start_frame: self.first_new_frame(k),
             ..HopReport::default()

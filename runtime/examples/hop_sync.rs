@@ -2,7 +2,7 @@
 //! fixed: one offline dance per song, synced whole as `pamd generate` does, and synced hop
 //! by hop as live mode does (each window the last half-window as played, then the next
 //! half-window of the same dance from the frame after the last one shown, and a preview of
-//! `--preview` frames, 10 as live mode, seen but left for the next hop), both scored
+//! `--preview` frames (default: live mode's), seen but left for the next hop), both scored
 //! against the offline beat track. live_replay's live columns add the streamed beats and
 //! the hop-wise generation on top of this.
 //!

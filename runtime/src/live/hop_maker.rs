@@ -44,10 +44,10 @@ pub struct HopReport {
     pub synced: Synced,
 }
 
-/// Frames at the end of each window seen by beat sync but left for the next hop: half the
-/// smoothing radius of the speed that BAS reads. 10 and 20 frames kept the same share of
-/// whole-dance sync in `examples/hop_sync` (81% and 79%, against 51% with none).
-pub const PREVIEW_FRAMES: usize = 10;
+/// Frames at the end of each window seen by beat sync but left for the next hop. Live
+/// replay's BAS over nine songs, two seeds and both modes peaked here: 10, 20, 30 and 40
+/// frames gave +0.052, +0.072, +0.076 and +0.066 above chance (`examples/live_replay`).
+pub const PREVIEW_FRAMES: usize = 30;
 
 /// Which frames each hop plays. Window k covers frames [k·hop, k·hop + window). Hop 0 plays
 /// the first window but its last [`PREVIEW_FRAMES`]; hop k > 0 plays the `hop` frames of
@@ -340,8 +340,9 @@ mod tests {
             let (keep, before) = (&log.keeps[k], &log.windows[k - 1]);
             let first = maker.first_new_frame(k);
             assert_eq!(keep[..context], poses[first - context..first], "window {k}");
-            // The last frame hop k − 1 played shows frame 139 + offset of its window.
-            let unshown = (140 + offsets[k - 1]) as usize;
+            // The last frame hop k − 1 played shows its window's frame 149 − PREVIEW_FRAMES,
+            // moved by the hop's offset.
+            let unshown = (150 - PREVIEW_FRAMES as isize + offsets[k - 1]) as usize;
             assert_eq!(
                 poses[first - 1],
                 before[unshown - 1],

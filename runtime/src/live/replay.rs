@@ -183,10 +183,11 @@ mod tests {
             );
         }
         let delay = groove_replay(LiveMode::Delay);
+        let past_the_end = (first..).step_by(75).find(|&f| f >= 361);
         assert_eq!(
-            delay.dance.len(),
-            first + 3 * 75,
-            "hops to frame 365, the first past row 361"
+            Some(delay.dance.len()),
+            past_the_end,
+            "hops until the first hop end at or past row 361"
         );
         for (k, &t) in delay.started_s.iter().enumerate() {
             // Delay mode waits until the last row its hop plays is out of the features.

@@ -265,10 +265,10 @@ fn live_run(
     let dance = pipeline.join();
     let calls = std::mem::take(&mut *calls.lock().map_err(|e| e.to_string())?);
 
-    let hop = window / 2;
+    let schedule = HopSchedule { window };
     let latency_s = event_s.and_then(|e| {
         let k = calls.iter().position(|c| c.heard_music)?;
-        let first_new = HopSchedule { window }.first_new_frame(k);
+        let first_new = schedule.first_new_frame(k);
         // The first frame of it played (a late window's earliest frames are skipped).
         let at = played.get(first_new..)?.iter().flatten().next().copied()?;
         Some((at - music_start).as_secs_f64() - e)
@@ -301,7 +301,7 @@ fn live_run(
         (None, None)
     };
     Ok(LiveRun {
-        hop_s: hop as f64 / FRAME_RATE,
+        hop_s: schedule.hop() as f64 / FRAME_RATE,
         calls,
         stage_us,
         report,

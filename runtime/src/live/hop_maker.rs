@@ -180,8 +180,8 @@ impl HopMaker {
         angles: &mut Vec<f32>,
     ) -> Result<HopReport, HopError> {
         let k = self.next;
-        let window = self.window();
-        let hop = self.hop();
+        let schedule = self.schedule();
+        let (window, hop) = (schedule.window, schedule.hop());
         let retracked = beat_period_frames
             .filter(|_| self.retrack)
             .map(|p| retrack(heard, Bpm::from_period(p, FRAME_RATE)));
@@ -201,9 +201,9 @@ impl HopMaker {
             .into());
         }
         window_poses[..self.keep.len()].copy_from_slice(&self.keep);
-        let played = self.schedule().played(k);
+        let played = schedule.played(k);
         let mut report = HopReport {
-            start_frame: self.first_new_frame(k),
+            start_frame: schedule.first_new_frame(k),
             ..HopReport::default()
         };
         if let Some(monitor) = &mut self.monitor {

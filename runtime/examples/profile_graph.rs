@@ -1,6 +1,7 @@
 //! Where a denoising step's time goes under tract: every node of the optimised denoiser
 //! timed over repeated runs, summed by operator kind and listed by node. `cond` profiles the
-//! conditioned pass alone (guidance 1, the default), `guided` the batch-of-two step.
+//! conditioned pass alone (guidance 1, the default), `guided` the batch-of-two step. The first
+//! line also gives the time a run takes with profiling off.
 //!
 //!     cargo run --release -p pamd --example profile_graph -- [MODEL_DIR] [RUNS] [guided|cond]
 
@@ -70,6 +71,11 @@ fn main() -> TractResult<()> {
     for _ in 0..5 {
         state.run(inputs()?)?;
     }
+    let start = Instant::now();
+    for _ in 0..runs {
+        state.run(inputs()?)?;
+    }
+    let plain = start.elapsed() / runs as u32;
     let mut by_node: HashMap<usize, (String, String, Duration)> = HashMap::new();
     let start = Instant::now();
     for _ in 0..runs {
@@ -97,7 +103,8 @@ fn main() -> TractResult<()> {
     let mut ops: Vec<_> = by_op.into_iter().collect();
     ops.sort_by_key(|(_, (_, d))| std::cmp::Reverse(*d));
     println!(
-        "denoiser step: {:.2} ms a run over {runs} runs (profiling on)",
+        "denoiser step: {:.2} ms a run over {runs} runs ({:.2} ms with profiling on)",
+        plain.as_secs_f64() * 1e3,
         per_run.as_secs_f64() * 1e3
     );
     println!("{:<28} {:>6} {:>10}", "operator", "nodes", "ms/run");

@@ -4,11 +4,15 @@
 //! song's offline beat track.
 //!
 //!     cargo run --release -p pamd --example live_replay -- [--seconds S] [--seed N]
-//!         [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] [--no-retrack] SONG...
+//!         [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] [--no-retrack]
+//!         [--aim-offline-beats] SONG...
 //!
 //! Columns: BAS − chance of the generated human dance (before retargeting), offline's PFC,
 //! the BAS ratio live ÷ offline, the beats beat sync met, and the live dance's BAS against
 //! the streamed beat column it was synced to. The model is `PAMD_MODEL` or the shipped one.
+//! `--aim-offline-beats` syncs every live hop to the offline beat track instead of the beats
+//! its window heard or predicted (the model still hears its own features): what live mode's
+//! beats cost, which live mode itself cannot know.
 //! `--octave kick` has the streaming tracker pick its tempo's octave by the kick band
 //! instead of the offline tempogram (`pamd::beat::Octave`); `--no-retrack` leaves the heard
 //! beats as the streaming tracker announced them (`pamd::beat::retrack`).
@@ -54,6 +58,7 @@ fn main() -> anyhow::Result<()> {
     let mut sync = BeatSync::default();
     let mut no_sync = false;
     let mut retrack = true;
+    let mut aim_offline = false;
     let mut tracker = TrackerConfig::default();
     let mut songs = Vec::new();
     let mut args = std::env::args().skip(1);
@@ -66,6 +71,7 @@ fn main() -> anyhow::Result<()> {
             }
             "--no-beat-sync" => no_sync = true,
             "--no-retrack" => retrack = false,
+            "--aim-offline-beats" => aim_offline = true,
             "--beat-sync-open-loop" => sync.closed_loop = false,
             "--octave" => {
                 anyhow::ensure!(
@@ -85,7 +91,7 @@ fn main() -> anyhow::Result<()> {
     }
     anyhow::ensure!(
         !songs.is_empty(),
-        "usage: live_replay [--seconds S] [--seed N] [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] [--no-retrack] SONG..."
+        "usage: live_replay [--seconds S] [--seed N] [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] [--no-retrack] [--aim-offline-beats] SONG..."
     );
     let dir = common::model_dir();
     let robot = pamd::robot::load("op3")?;
@@ -121,6 +127,9 @@ fn main() -> anyhow::Result<()> {
             };
             let windows = ModelWindows::load(&dir, Threads(1), seed)?;
             let mut maker = HopMaker::new(Box::new(windows), None, robot.clone(), &config);
+            if aim_offline {
+                maker.aim_at(beats.clone());
+            }
             let live = replay(&samples, &mut maker, config)
                 .with_context(|| format!("replaying {}", path.display()))?;
             let s = score(&live.dance, &beats);

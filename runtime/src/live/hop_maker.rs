@@ -103,6 +103,9 @@ pub struct HopMaker {
     keep: Vec<Pose>,
     /// Every frame played so far, for the stance reference.
     humans: Vec<HumanFrame>,
+    /// Beats (music frames) to sync every hop to instead of its window's: a measurement of
+    /// what the heard and predicted beats cost ([`HopMaker::aim_at`]).
+    aim: Option<Vec<usize>>,
     next: usize,
 }
 
@@ -133,8 +136,17 @@ impl HopMaker {
             retrack: config.retrack_beats,
             keep: Vec::new(),
             humans: Vec::new(),
+            aim: None,
             next: 0,
         }
+    }
+
+    /// Sync each hop to `beats` (frames from the music's start, ascending), such as the
+    /// offline beat track of the whole song, instead of the beats its window heard or
+    /// predicted. The model still hears the window's own features. For measurement only:
+    /// live mode cannot know these beats.
+    pub fn aim_at(&mut self, beats: Vec<usize>) {
+        self.aim = Some(beats);
     }
 
     /// Frames in a window.
@@ -211,7 +223,16 @@ impl HopMaker {
         }
         let fresh = match &self.sync {
             Some(sync) => {
-                let beats = events(&features, BEAT.start);
+                let beats = match &self.aim {
+                    Some(aim) => {
+                        let from = k * hop;
+                        aim.iter()
+                            .filter(|&&b| (from..from + window).contains(&b))
+                            .map(|&b| b - from)
+                            .collect()
+                    }
+                    None => events(&features, BEAT.start),
+                };
                 let (timed, synced) =
                     sync.apply_between(&window_poses, &beats, played.start, played.end);
                 report.synced = synced;
@@ -359,6 +380,41 @@ mod tests {
             offsets.iter().any(|&o| o != 0),
             "no hop ended off: {offsets:?}"
         );
+    }
+
+    #[test]
+    fn aimed_hops_sync_to_the_given_beats_and_the_model_hears_its_own() {
+        // The rows carry no beats: unaimed, beat sync has nothing to meet.
+        let rows = vec![[0.0f32; FEATURE_DIM]; 900];
+        let aim: Vec<usize> = (FIRST_BEAT..900).step_by(BEAT_PERIOD).collect();
+        for aimed in [false, true] {
+            let log = Arc::new(Mutex::new(Log::default()));
+            let robot = crate::robot::load("op3").expect("op3");
+            let config = LiveConfig {
+                retrack_beats: false,
+                ..LiveConfig::default()
+            };
+            let mut maker = HopMaker::new(Box::new(Swinging(log.clone())), None, robot, &config);
+            if aimed {
+                maker.aim_at(aim.clone());
+            }
+            let (mut poses, mut angles) = (Vec::new(), Vec::new());
+            let (mut beats, mut matched) = (0, 0);
+            for _ in 0..4 {
+                let report = maker
+                    .make(&rows, Some(BEAT_PERIOD as f64), &mut poses, &mut angles)
+                    .expect("hop");
+                beats += report.synced.beats;
+                matched += report.synced.matched;
+            }
+            let log = log.lock().expect("log");
+            assert!(log.features.iter().flatten().all(|r| r[BEAT.start] == 0.0));
+            if aimed {
+                assert!(beats >= 15 && matched > 0, "{matched} of {beats}");
+            } else {
+                assert_eq!((beats, matched), (0, 0));
+            }
+        }
     }
 
     #[test]

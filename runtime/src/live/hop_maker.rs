@@ -331,15 +331,21 @@ mod tests {
         }
     }
 
-    #[test]
-    fn each_hop_starts_on_the_frame_after_the_last_one_shown() {
+    /// A hop maker over [`Swinging`] for the OP3, and the log of what it generated.
+    fn swinging_maker(config: &LiveConfig) -> (HopMaker, Arc<Mutex<Log>>) {
         let log = Arc::new(Mutex::new(Log::default()));
         let robot = crate::robot::load("op3").expect("op3");
+        let maker = HopMaker::new(Box::new(Swinging(log.clone())), None, robot, config);
+        (maker, log)
+    }
+
+    #[test]
+    fn each_hop_starts_on_the_frame_after_the_last_one_shown() {
         let config = LiveConfig {
             retrack_beats: false,
             ..LiveConfig::default()
         };
-        let mut maker = HopMaker::new(Box::new(Swinging(log.clone())), None, robot, &config);
+        let (mut maker, log) = swinging_maker(&config);
         let mut rows = vec![[0.0f32; FEATURE_DIM]; 900];
         for row in rows.iter_mut().skip(FIRST_BEAT).step_by(BEAT_PERIOD) {
             row[BEAT.start] = 1.0;
@@ -388,13 +394,11 @@ mod tests {
         let rows = vec![[0.0f32; FEATURE_DIM]; 900];
         let aim: Vec<usize> = (FIRST_BEAT..900).step_by(BEAT_PERIOD).collect();
         for aimed in [false, true] {
-            let log = Arc::new(Mutex::new(Log::default()));
-            let robot = crate::robot::load("op3").expect("op3");
             let config = LiveConfig {
                 retrack_beats: false,
                 ..LiveConfig::default()
             };
-            let mut maker = HopMaker::new(Box::new(Swinging(log.clone())), None, robot, &config);
+            let (mut maker, log) = swinging_maker(&config);
             if aimed {
                 maker.aim_at(aim.clone());
             }
@@ -427,14 +431,12 @@ mod tests {
             row[BEAT.start] = if t % 20 == 16 { 1.0 } else { 0.0 };
         }
         for (on, phase, count) in [(false, 16, 8), (true, 6, 7)] {
-            let log = Arc::new(Mutex::new(Log::default()));
-            let robot = crate::robot::load("op3").expect("op3");
             let config = LiveConfig {
                 beat_sync: None,
                 retrack_beats: on,
                 ..LiveConfig::default()
             };
-            let mut maker = HopMaker::new(Box::new(Swinging(log.clone())), None, robot, &config);
+            let (mut maker, log) = swinging_maker(&config);
             let (mut poses, mut angles) = (Vec::new(), Vec::new());
             for k in 0..2 {
                 let heard = &rows[..maker.rows_needed(k)];

@@ -21,6 +21,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -110,21 +111,20 @@ def dynamic(products, keep, per_channel):
         op_types_to_quantize=["MatMul", "Gemm"], nodes_to_exclude=excluded(products, keep))
 
 
-def static(products, calibration):
+def static(calibration):
     return lambda src, dst: quantize_static(
         str(src), str(dst), Feeds(calibration), quant_format=QuantFormat.QDQ, per_channel=True,
         activation_type=QuantType.QInt8, weight_type=QuantType.QInt8, op_types_to_quantize=["MatMul", "Gemm"],
-        nodes_to_exclude=excluded(products, set(products)), calibrate_method=CalibrationMethod.MinMax,
+        calibrate_method=CalibrationMethod.MinMax,
         extra_options={"ActivationSymmetric": True, "WeightSymmetric": True})
 
 
-def error(form, test, base):
-    s = session(form / f"{GRAPH}.onnx")
+def error(graph, test, base):
+    s = session(graph)
     return max(float(np.abs(s.run(None, f)[0] - b).max()) for f, b in zip(test, base))
 
 
 def ort_ms(form, feed, runs=50):
-    import time
     s = session(form / f"{GRAPH}.onnx")
     for _ in range(5):
         s.run(None, feed)
@@ -164,8 +164,13 @@ def main():
     print(f"{len(calibration)} calibration inputs ({', '.join(CALIBRATION_SONGS)}), {len(test)} test inputs "
           f"({', '.join(TEST_SONGS)}), {len(products)} weight products", flush=True)
 
-    one = sorted(((error(make_form(a.model, a.out, "one", dynamic(products, {p}, True)), test, base), p)
-                  for p in products), reverse=True)
+    def alone(p):
+        # Only the step graph is needed to score one product, not a whole model folder.
+        dst = a.out / "one.onnx"
+        dynamic(products, {p}, True)(a.model / f"{GRAPH}.onnx", dst)
+        return error(dst, test, base)
+
+    one = sorted(((alone(p), p) for p in products), reverse=True)
     print("\nmost sensitive products (per-channel dynamic, that product alone):")
     for e, p in one[:6]:
         print(f"  {e:.4f}  {p}")
@@ -177,13 +182,13 @@ def main():
         keep = {p for _, p in one[len(one) - k:]}
         forms[f"dynamic, per channel, {k} least sensitive"] = make_form(
             a.model, a.out, f"dyn-channel-{k}", dynamic(products, keep, True))
-    forms["static QDQ, per channel, all"] = make_form(a.model, a.out, "static", static(products, calibration))
+    forms["static QDQ, per channel, all"] = make_form(a.model, a.out, "static", static(calibration))
 
     rounds = [{name: tract_ms(profile, d, a.runs) for name, d in forms.items()} for _ in range(a.rounds)]
     print(f"\n| form | max abs error (held out) | onnxruntime ms / step | tract ms / step, fastest / median of {a.rounds} |")
     print("|---|---|---|---|")
     for name, d in forms.items():
-        e = 0.0 if name == "f32" else error(d, test, base)
+        e = 0.0 if name == "f32" else error(d / f"{GRAPH}.onnx", test, base)
         print(f"| {name} | {e:.4f} | {ort_ms(d, test[0]):.2f} | {min(r[name] for r in rounds):.2f} / {np.median([r[name] for r in rounds]):.2f} |")
 
 

@@ -194,12 +194,14 @@ impl HopMaker {
         let k = self.next;
         let schedule = self.schedule();
         let (window, hop) = (schedule.window, schedule.hop());
+        // Window k covers music frames [window_start, window_start + window).
+        let window_start = k * hop;
         let retracked = beat_period_frames
             .filter(|_| self.retrack)
             .map(|p| retrack(heard, Bpm::from_period(p, FRAME_RATE)));
         let features = window_features(
             heard,
-            k * hop,
+            window_start,
             window,
             beat_period_frames,
             retracked.as_ref(),
@@ -224,13 +226,11 @@ impl HopMaker {
         let fresh = match &self.sync {
             Some(sync) => {
                 let beats = match &self.aim {
-                    Some(aim) => {
-                        let from = k * hop;
-                        aim.iter()
-                            .filter(|&&b| (from..from + window).contains(&b))
-                            .map(|&b| b - from)
-                            .collect()
-                    }
+                    Some(aim) => aim
+                        .iter()
+                        .filter(|&&b| (window_start..window_start + window).contains(&b))
+                        .map(|&b| b - window_start)
+                        .collect(),
                     None => events(&features, BEAT.start),
                 };
                 let (timed, synced) =

@@ -1,7 +1,7 @@
 //! Live mode's beats against offline generation's, song by song, over the first 60 s: the
 //! beat column that the streaming extractor's causal tracker writes, and the beats that
-//! re-tracking ([`pamd::beat::retrack`]) gives each delay-mode hop's frames from the rows
-//! heard when the hop is made, beside the offline beat track's. Beat sync aligns a live hop
+//! re-tracking ([`pamd::beat::retrack`]) gives each delay-mode hop's frames from the onset
+//! envelope heard when the hop is made, beside the offline beat track's. Beat sync aligns a live hop
 //! to the live beats and the score to the offline ones.
 //!
 //!     cargo run --release -p pamd --example beat_offsets -- [--octave kick] SONG...
@@ -34,20 +34,21 @@ fn beat_frames(rows: &[FeatureRow]) -> Vec<i64> {
 }
 
 /// The beats that delay mode's hops re-track for the frames they play: hop k plays frames
-/// `first..needed` ([`HopSchedule`]), made once `needed` rows are heard, at the tempo the
-/// tracker had then (`tempi`: rows heard, tempo).
-fn retracked_beats(rows: &[FeatureRow], tempi: &[(usize, Bpm)]) -> Vec<i64> {
+/// `first..needed` ([`HopSchedule`]), made once `needed` rows are heard, from the onset
+/// envelope and the tempo the stream had then (`heard`: rows, envelope frames and tempo
+/// after each chunk).
+fn retracked_beats(rows: usize, envelope: &[f32], heard: &[(usize, usize, Bpm)]) -> Vec<i64> {
     let mut beats = Vec::new();
     for k in 0.. {
         let (first, needed) = (HOPS.first_new_frame(k), HOPS.rows_needed(k));
-        if first >= rows.len() {
+        if first >= rows {
             break;
         }
-        let heard = &rows[..needed.min(rows.len())];
-        let Some(&(_, tempo)) = tempi.iter().rev().find(|(r, _)| *r <= heard.len()) else {
+        let Some(&(_, onsets, tempo)) = heard.iter().find(|(r, _, _)| *r >= needed.min(rows))
+        else {
             continue;
         };
-        let r = retrack(heard, tempo);
+        let r = retrack(&envelope[..onsets], tempo);
         beats.extend(
             r.beats
                 .into_iter()
@@ -119,16 +120,22 @@ fn main() -> anyhow::Result<()> {
         let offline = beat_frames(&Extractor::new().offline(audio)?.rows);
         let mut stream = StreamingExtractor::new(config);
         let mut rows = Vec::new();
-        let mut tempi = Vec::new();
+        let mut envelope: Vec<f32> = Vec::new();
+        let mut heard = Vec::new();
         for chunk in audio.chunks(HOP) {
             stream.push(chunk, &mut rows)?;
+            let onsets = stream.onset_envelope();
+            envelope.extend_from_slice(&onsets[envelope.len()..]);
             if let Some(t) = stream.tracker().tempo() {
-                tempi.push((rows.len(), t));
+                heard.push((rows.len(), envelope.len(), t));
             }
         }
         stream.finish(&mut rows)?;
+        if let Some(t) = stream.tracker().tempo() {
+            heard.push((rows.len(), envelope.len(), t));
+        }
         let streamed = beat_frames(&rows);
-        let retracked = retracked_beats(&rows, &tempi);
+        let retracked = retracked_beats(rows.len(), &envelope, &heard);
         let name = std::path::Path::new(path)
             .file_name()
             .map_or(path.clone(), |n| n.to_string_lossy().into_owned());

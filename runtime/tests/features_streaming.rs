@@ -201,3 +201,30 @@ fn silence_and_tiny_input() {
         "{err}"
     );
 }
+
+#[test]
+fn the_onset_envelope_runs_ahead_of_the_rows_and_never_changes() {
+    let audio = groove();
+    let mut s = StreamingExtractor::new(TrackerConfig::default());
+    let mut rows = Vec::new();
+    let mut envelopes = Vec::new();
+    for c in audio.chunks(512) {
+        s.push(c, &mut rows).expect("push");
+        let env = s.onset_envelope();
+        assert!(env.len() >= rows.len());
+        for (t, row) in rows.iter().enumerate() {
+            assert_eq!(env[t], row[ONSET.start], "frame {t}");
+        }
+        if !rows.is_empty() {
+            assert_eq!(env.len() - rows.len(), 56, "the envelope's lead");
+        }
+        envelopes.push(env.to_vec());
+    }
+    s.finish(&mut rows).expect("finish");
+    let last = s.onset_envelope();
+    assert_eq!(last.len(), rows.len());
+    for env in &envelopes {
+        let n = env.len().min(last.len());
+        assert_eq!(env[..n], last[..n]);
+    }
+}

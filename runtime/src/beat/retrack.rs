@@ -9,7 +9,7 @@
 
 use super::units::Bpm;
 use crate::features::beat_track::beat_track_to_end;
-use crate::features::{BEAT_TIGHTNESS, FRAME_RATE, FeatureRow, ONSET};
+use crate::features::{BEAT_TIGHTNESS, FRAME_RATE};
 
 /// Envelope frames re-tracked, the latest: 60 s. Paths through the programme merge within a
 /// few beats, so older music would not move the recent beats; it bounds the cost of a hop.
@@ -33,13 +33,12 @@ impl Retracked {
     }
 }
 
-/// Re-tracks the beats of the feature rows `heard` (from the music's start, at
-/// [`FRAME_RATE`]) at `tempo`, from their onset envelope.
-pub fn retrack(heard: &[FeatureRow], tempo: Bpm) -> Retracked {
-    let until = heard.len();
+/// Re-tracks the beats of the onset `envelope` heard so far (frames from the music's start,
+/// at [`FRAME_RATE`]) at `tempo`.
+pub fn retrack(envelope: &[f32], tempo: Bpm) -> Retracked {
+    let until = envelope.len();
     let from = until.saturating_sub(RETRACK_FRAMES);
-    let envelope: Vec<f32> = heard[from..].iter().map(|r| r[ONSET.start]).collect();
-    let beats = beat_track_to_end(&envelope, tempo.0, FRAME_RATE, BEAT_TIGHTNESS)
+    let beats = beat_track_to_end(&envelope[from..], tempo.0, FRAME_RATE, BEAT_TIGHTNESS)
         .into_iter()
         .map(|b| b + from)
         .collect();
@@ -50,14 +49,10 @@ pub fn retrack(heard: &[FeatureRow], tempo: Bpm) -> Retracked {
 mod tests {
     use super::*;
 
-    /// Rows with an onset every `period` frames from `phase`, over a floor of 0.05.
-    fn pulses(len: usize, period: usize, phase: usize) -> Vec<FeatureRow> {
+    /// An envelope with an onset every `period` frames from `phase`, over a floor of 0.05.
+    fn pulses(len: usize, period: usize, phase: usize) -> Vec<f32> {
         (0..len)
-            .map(|i| {
-                let mut row = [0.0; crate::features::FEATURE_DIM];
-                row[ONSET.start] = if i % period == phase { 1.0 } else { 0.05 };
-                row
-            })
+            .map(|i| if i % period == phase { 1.0 } else { 0.05 })
             .collect()
     }
 
@@ -87,10 +82,6 @@ mod tests {
 
     #[test]
     fn a_silent_envelope_has_no_beats() {
-        assert!(
-            retrack(&[[0.0; crate::features::FEATURE_DIM]; 400], Bpm(120.0))
-                .beats
-                .is_empty()
-        );
+        assert!(retrack(&[0.0; 400], Bpm(120.0)).beats.is_empty());
     }
 }

@@ -131,9 +131,15 @@ impl StreamingExtractor {
         &self.tracker
     }
 
-    /// The onset envelope so far (ahead of the emitted rows).
+    /// The onset envelope of every frame heard so far, from frame 0. The emitted rows' onset
+    /// column is its prefix; while streaming it runs 56 frames (1.87 s) ahead of them, and
+    /// once finished it covers the song's frames. A value never changes once it is here.
     pub fn onset_envelope(&self) -> &[f32] {
-        &self.env[..self.env.len().min(self.mel_frames.max(1))]
+        if self.finished {
+            &self.env[..self.env.len().min(self.mel_frames.max(1))]
+        } else {
+            &self.env
+        }
     }
 
     /// Rows emitted so far.

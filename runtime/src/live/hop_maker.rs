@@ -8,13 +8,13 @@
 //! end ahead into them. They are kept, from the first one not shown, as the start of the
 //! next hop, so the frames sync planned against are the frames that play.
 
-use super::LiveConfig;
 use super::generator::{GenerateError, WindowGenerator};
 use super::lookahead::window_features;
 use super::plausibility::{PlausibilityMonitor, WindowVerdict};
+use super::{Heard, LiveConfig};
 use crate::beat::Bpm;
 use crate::beat::retrack::retrack;
-use crate::features::{BEAT, FRAME_RATE, FeatureRow, events};
+use crate::features::{BEAT, FRAME_RATE, events};
 use crate::motion::beat_sync::{BeatSync, Synced};
 use crate::motion::{Pose, fk};
 use crate::retarget::human::HumanFrame;
@@ -181,13 +181,12 @@ impl HopMaker {
         self.schedule().rows_needed(k)
     }
 
-    /// Make the next hop from the rows `heard` so far and the tracker's beat period
-    /// (frames), if known: its poses (the human dance, as played) are appended to `poses`,
-    /// and its servo angles, frames × joints, replace `angles`.
+    /// Make the next hop from the music `heard` so far: its poses (the human dance, as
+    /// played) are appended to `poses`, and its servo angles, frames × joints, replace
+    /// `angles`.
     pub fn make(
         &mut self,
-        heard: &[FeatureRow],
-        beat_period_frames: Option<f64>,
+        heard: Heard<'_>,
         poses: &mut Vec<Pose>,
         angles: &mut Vec<f32>,
     ) -> Result<HopReport, HopError> {
@@ -196,16 +195,11 @@ impl HopMaker {
         let (window, hop) = (schedule.window, schedule.hop());
         // Window k covers music frames [window_start, window_start + window).
         let window_start = k * hop;
-        let retracked = beat_period_frames
+        let retracked = heard
+            .beat_period_frames
             .filter(|_| self.retrack)
-            .map(|p| retrack(heard, Bpm::from_period(p, FRAME_RATE)));
-        let features = window_features(
-            heard,
-            window_start,
-            window,
-            beat_period_frames,
-            retracked.as_ref(),
-        );
+            .map(|p| retrack(heard.envelope, Bpm::from_period(p, FRAME_RATE)));
+        let features = window_features(heard, window_start, window, retracked.as_ref());
         let mut window_poses = self.generator.generate(&features, &self.keep)?;
         if window_poses.len() != window {
             return Err(GenerateError::Shape {
@@ -282,7 +276,7 @@ impl HopMaker {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::features::{FEATURE_DIM, ONSET};
+    use crate::features::{FEATURE_DIM, FeatureRow, ONSET};
     use glam::Vec3;
     use std::sync::{Arc, Mutex};
 
@@ -339,6 +333,22 @@ mod tests {
         (maker, log)
     }
 
+    /// `maker`'s next hop from `rows`, their onsets heard no further, at [`BEAT_PERIOD`].
+    fn make(
+        maker: &mut HopMaker,
+        rows: &[FeatureRow],
+        poses: &mut Vec<Pose>,
+        angles: &mut Vec<f32>,
+    ) -> HopReport {
+        let envelope: Vec<f32> = rows.iter().map(|r| r[ONSET.start]).collect();
+        let heard = Heard {
+            rows,
+            envelope: &envelope,
+            beat_period_frames: Some(BEAT_PERIOD as f64),
+        };
+        maker.make(heard, poses, angles).expect("hop")
+    }
+
     #[test]
     fn each_hop_starts_on_the_frame_after_the_last_one_shown() {
         let config = LiveConfig {
@@ -353,9 +363,7 @@ mod tests {
         let (mut poses, mut angles) = (Vec::new(), Vec::new());
         let mut offsets = Vec::new();
         for k in 0..8 {
-            let report = maker
-                .make(&rows, Some(BEAT_PERIOD as f64), &mut poses, &mut angles)
-                .expect("hop");
+            let report = make(&mut maker, &rows, &mut poses, &mut angles);
             assert_eq!(report.start_frame, maker.first_new_frame(k));
             assert_eq!(poses.len(), maker.first_new_frame(k + 1), "hop {k}");
             assert_eq!(angles.len(), (poses.len() - report.start_frame) * 20);
@@ -405,9 +413,7 @@ mod tests {
             let (mut poses, mut angles) = (Vec::new(), Vec::new());
             let (mut beats, mut matched) = (0, 0);
             for _ in 0..4 {
-                let report = maker
-                    .make(&rows, Some(BEAT_PERIOD as f64), &mut poses, &mut angles)
-                    .expect("hop");
+                let report = make(&mut maker, &rows, &mut poses, &mut angles);
                 beats += report.synced.beats;
                 matched += report.synced.matched;
             }
@@ -440,9 +446,7 @@ mod tests {
             let (mut poses, mut angles) = (Vec::new(), Vec::new());
             for k in 0..2 {
                 let heard = &rows[..maker.rows_needed(k)];
-                maker
-                    .make(heard, Some(BEAT_PERIOD as f64), &mut poses, &mut angles)
-                    .expect("hop");
+                make(&mut maker, heard, &mut poses, &mut angles);
             }
             let log = log.lock().expect("log");
             // Window 1 covers frames 75..225, heard to 215, the rest predicted by bars.

@@ -1,8 +1,9 @@
 //! Lookahead: the features of music not heard yet, predicted from the beat grid. Music
 //! repeats by bars, so the frames one bar (four beats) back stand in for the frames ahead.
 
+use super::Heard;
 use crate::beat::retrack::Retracked;
-use crate::features::{BEAT, FeatureRow};
+use crate::features::{BEAT, FeatureRow, ONSET};
 
 /// Extend `rows` to `len` rows: each missing row copies the row one bar earlier (bar =
 /// 4 × `beat_period_frames`, rounded), or the last known row when there is no tempo yet or
@@ -28,17 +29,24 @@ pub fn extend_by_bars(rows: &mut Vec<FeatureRow>, len: usize, beat_period_frames
 /// The features of the window of `len` rows from row `start`: the rows heard so far, and
 /// past them rows predicted by [`extend_by_bars`] from what was heard before, so a window
 /// that starts beyond the last heard row still repeats the music's last bars in phase.
-/// Heard rows that `retracked` covers take its beats in place of the live tracker's, before
-/// the prediction copies them.
+/// Predicted rows whose onsets are heard take them from the envelope. Frames that
+/// `retracked` covers take its beats in place of the live tracker's, before the prediction
+/// copies them.
 pub fn window_features(
-    heard: &[FeatureRow],
+    heard: Heard<'_>,
     start: usize,
     len: usize,
-    beat_period_frames: Option<f64>,
     retracked: Option<&Retracked>,
 ) -> Vec<FeatureRow> {
-    let from = start.min(heard.len().saturating_sub(HISTORY_FRAMES));
-    let mut rows = heard[from..heard.len().min(start + len)].to_vec();
+    let end = start + len;
+    let period = heard.beat_period_frames;
+    let from = start.min(heard.rows.len().saturating_sub(HISTORY_FRAMES));
+    let mut rows = heard.rows[from..heard.rows.len().min(end)].to_vec();
+    let onsets_heard = heard.envelope.len().min(end);
+    extend_by_bars(&mut rows, onsets_heard.saturating_sub(from), period);
+    for t in heard.rows.len().max(from)..onsets_heard {
+        rows[t - from][ONSET.start] = heard.envelope[t];
+    }
     if let Some(r) = retracked {
         for (t, row) in (from..).zip(rows.iter_mut()) {
             if r.covers(t) {
@@ -51,7 +59,7 @@ pub fn window_features(
             }
         }
     }
-    extend_by_bars(&mut rows, start + len - from, beat_period_frames);
+    extend_by_bars(&mut rows, end - from, period);
     rows.drain(..start - from);
     rows
 }
@@ -62,6 +70,19 @@ const HISTORY_FRAMES: usize = 240;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The onset column of `rows`: an envelope heard no further than the rows.
+    fn onsets(rows: &[FeatureRow]) -> Vec<f32> {
+        rows.iter().map(|r| r[ONSET.start]).collect()
+    }
+
+    fn heard<'a>(rows: &'a [FeatureRow], envelope: &'a [f32]) -> Heard<'a> {
+        Heard {
+            rows,
+            envelope,
+            beat_period_frames: Some(5.0),
+        }
+    }
 
     #[test]
     fn repeats_the_last_bar() {
@@ -82,14 +103,15 @@ mod tests {
         let heard: Vec<FeatureRow> = (0..100)
             .map(|i| [(i % 20) as f32; crate::features::FEATURE_DIM])
             .collect();
+        let env = onsets(&heard);
         // Bars of 20 frames; the window starts 10 frames after the last heard row.
-        let w = window_features(&heard, 110, 30, Some(5.0), None);
+        let w = window_features(self::heard(&heard, &env), 110, 30, None);
         assert_eq!(w.len(), 30);
         for (k, row) in w.iter().enumerate() {
             assert_eq!(row[0], ((110 + k) % 20) as f32, "row {}", 110 + k);
         }
         // Inside the heard rows it is the heard rows.
-        let inside = window_features(&heard, 40, 30, Some(5.0), None);
+        let inside = window_features(self::heard(&heard, &env), 40, 30, None);
         assert_eq!(inside[..], heard[40..70]);
     }
 
@@ -109,7 +131,12 @@ mod tests {
             until: 100,
             beats: (22..100).step_by(5).collect(),
         };
-        let w = window_features(&heard, 10, 120, Some(5.0), Some(&retracked));
+        let w = window_features(
+            self::heard(&heard, &onsets(&heard)),
+            10,
+            120,
+            Some(&retracked),
+        );
         let beat = |t: usize| w[t - 10][BEAT.start];
         assert_eq!(
             beat(11),
@@ -120,6 +147,35 @@ mod tests {
         for t in 20..130 {
             let want = if t % 5 == 2 { 1.0 } else { 0.0 };
             assert_eq!(beat(t), want, "frame {t}");
+        }
+    }
+
+    #[test]
+    fn heard_onsets_and_their_beats_run_past_the_rows() {
+        // Rows to 100, the envelope to 130; its onsets come every 5 frames from 3, and from
+        // 101 after the rows end. Re-tracking over the envelope found those onsets' beats.
+        let onset_at = |t: usize| t % 5 == if t < 100 { 3 } else { 1 };
+        let envelope: Vec<f32> = (0..130).map(|t| onset_at(t) as u8 as f32).collect();
+        let rows: Vec<FeatureRow> = envelope[..100]
+            .iter()
+            .map(|&onset| {
+                let mut row = [0.0; crate::features::FEATURE_DIM];
+                row[ONSET.start] = onset;
+                row
+            })
+            .collect();
+        let retracked = Retracked {
+            from: 0,
+            until: 130,
+            beats: (0..130).filter(|&t| onset_at(t)).collect(),
+        };
+        let w = window_features(heard(&rows, &envelope), 90, 60, Some(&retracked));
+        for (t, row) in (90..).zip(&w) {
+            // Past the envelope, onsets and beats are predicted from the bar before.
+            let heard_at = if t < 130 { t } else { t - 20 };
+            let on = onset_at(heard_at) as u8 as f32;
+            assert_eq!(row[ONSET.start], on, "frame {t}: onset");
+            assert_eq!(row[BEAT.start], on, "frame {t}: beat");
         }
     }
 }

@@ -7,6 +7,7 @@
 //! start, limits, ease to rest, torque off).
 
 pub mod generator;
+pub mod heard;
 pub mod hop_maker;
 pub mod hops;
 pub mod lookahead;
@@ -16,6 +17,7 @@ pub mod replay;
 pub mod status;
 
 pub use generator::{GenerateError, WindowGenerator};
+pub use heard::Heard;
 pub use pipeline::{
     LiveConfig, LiveMode, LivePipeline, LiveStats, MIN_DELAY_S, start, start_monitored,
 };

@@ -2,6 +2,7 @@
 //! features and beats → generation (one window per hop, overlap inpainted) → the output
 //! loop's [`HopBuffer`]. Nothing waits on the output loop; it never waits on them.
 
+use super::Heard;
 use super::generator::WindowGenerator;
 use super::hop_maker::HopMaker;
 use super::hops::{HOP_SLOTS, Hop, HopBuffer, HopMessage};
@@ -172,7 +173,11 @@ impl LivePipeline {
 const FIRST_WINDOW_ROWS: usize = 60;
 
 enum FeatureMessage {
-    Rows(Vec<FeatureRow>),
+    /// Rows that became final, and the onset envelope's new frames (it runs ahead).
+    Heard {
+        rows: Vec<FeatureRow>,
+        envelope: Vec<f32>,
+    },
     Done(Option<String>),
 }
 
@@ -251,6 +256,7 @@ fn features_thread(
     let mut extractor = StreamingExtractor::new(tracker);
     let mut rows = Vec::new();
     let mut beats = 0usize;
+    let mut envelope_sent = 0;
     let mut publish = |extractor: &StreamingExtractor, rows: &mut Vec<FeatureRow>| -> bool {
         let tracker = extractor.tracker();
         if let Some(bpm) = tracker.tempo() {
@@ -266,9 +272,15 @@ fn features_thread(
         stats
             .feature_frames
             .store(extractor.emitted() as u64, Ordering::Relaxed);
-        rows.is_empty()
+        let envelope = extractor.onset_envelope();
+        let new_onsets = envelope.get(envelope_sent..).unwrap_or_default();
+        envelope_sent = envelope_sent.max(envelope.len());
+        (rows.is_empty() && new_onsets.is_empty())
             || rows_tx
-                .send(FeatureMessage::Rows(std::mem::take(rows)))
+                .send(FeatureMessage::Heard {
+                    rows: std::mem::take(rows),
+                    envelope: new_onsets.to_vec(),
+                })
                 .is_ok()
     };
     loop {
@@ -312,6 +324,7 @@ impl Generation {
     fn run(&mut self, rows_rx: &Receiver<FeatureMessage>, hops_tx: &Sender<HopMessage>) {
         let delay_s = self.config.behind_music_s();
         let mut rows: Vec<FeatureRow> = Vec::new();
+        let mut envelope: Vec<f32> = Vec::new();
         let mut ended: Option<Option<String>> = None;
         loop {
             let k = self.maker.next_hop();
@@ -334,7 +347,13 @@ impl Generation {
                     Some(wait) => Duration::from_secs_f64(wait),
                 };
                 match rows_rx.recv_timeout(wait) {
-                    Ok(FeatureMessage::Rows(mut r)) => rows.append(&mut r),
+                    Ok(FeatureMessage::Heard {
+                        rows: mut r,
+                        envelope: mut e,
+                    }) => {
+                        rows.append(&mut r);
+                        envelope.append(&mut e);
+                    }
                     Ok(FeatureMessage::Done(why)) => ended = Some(why),
                     Err(RecvTimeoutError::Timeout) => {}
                     Err(RecvTimeoutError::Disconnected) => {
@@ -351,9 +370,13 @@ impl Generation {
                 return;
             }
             let began = Instant::now();
-            let period = self.stats.beat_period_frames();
+            let heard = Heard {
+                rows: &rows,
+                envelope: &envelope,
+                beat_period_frames: self.stats.beat_period_frames(),
+            };
             let mut angles = self.recycle.try_recv().unwrap_or_default();
-            let report = match self.maker.make(&rows, period, &mut self.dance, &mut angles) {
+            let report = match self.maker.make(heard, &mut self.dance, &mut angles) {
                 Ok(r) => r,
                 Err(e) => {
                     let _ = hops_tx.send(HopMessage::Done(Some(e.to_string())));

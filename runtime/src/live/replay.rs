@@ -3,6 +3,7 @@
 //! generation thread started it. The dance is the one `pamd live --input SONG` plays when
 //! generation keeps up, made as fast as the model runs and the same on every run.
 
+use super::Heard;
 use super::hop_maker::{HopError, HopMaker};
 use super::pipeline::{LiveConfig, centi_bpm, period_frames, window_wait};
 use crate::features::{
@@ -43,9 +44,11 @@ pub struct Replayed {
 }
 
 /// What the features thread had published after each audio chunk.
-struct Heard {
+struct Published {
     /// Rows emitted.
     rows: usize,
+    /// Onset envelope frames.
+    envelope: usize,
     /// The tracker's beat period, frames, as the status counters publish it.
     period: Option<f64>,
 }
@@ -59,28 +62,31 @@ pub fn replay(
 ) -> Result<Replayed, ReplayError> {
     let mut extractor = StreamingExtractor::new(config.tracker);
     let mut rows: Vec<FeatureRow> = Vec::new();
-    let mut heard = vec![Heard {
+    let mut envelope: Vec<f32> = Vec::new();
+    let mut published = vec![Published {
         rows: 0,
+        envelope: 0,
         period: None,
     }];
-    let period = |x: &StreamingExtractor| {
-        x.tracker()
-            .tempo()
-            .and_then(|b| period_frames(centi_bpm(b)))
+    let mut publish = |x: &StreamingExtractor, rows: &[FeatureRow]| {
+        let heard = x.onset_envelope();
+        envelope.extend_from_slice(heard.get(envelope.len()..).unwrap_or_default());
+        Published {
+            rows: rows.len(),
+            envelope: envelope.len(),
+            period: x
+                .tracker()
+                .tempo()
+                .and_then(|b| period_frames(centi_bpm(b))),
+        }
     };
     for chunk in samples.chunks(HOP) {
         extractor.push(chunk, &mut rows)?;
-        heard.push(Heard {
-            rows: rows.len(),
-            period: period(&extractor),
-        });
+        published.push(publish(&extractor, &rows));
     }
     extractor.finish(&mut rows)?;
-    let end = heard.len() - 1;
-    heard[end] = Heard {
-        rows: rows.len(),
-        period: period(&extractor),
-    };
+    let end = published.len() - 1;
+    published[end] = publish(&extractor, &rows);
     let chunk_s = HOP as f64 / f64::from(SAMPLE_RATE);
     let mut out = Replayed {
         beats: events(&rows, BEAT.start),
@@ -99,19 +105,24 @@ pub fn replay(
         // start just before then.
         while c < end {
             let next_s = (c + 1) as f64 * chunk_s - 1e-9;
-            match window_wait(config, heard[c].rows, needed, false, due_s, next_s) {
+            match window_wait(config, published[c].rows, needed, false, due_s, next_s) {
                 None => break,
                 Some(_) => c += 1,
             }
         }
-        let h = &heard[c];
-        if c == end && h.rows <= first_new {
+        let p = &published[c];
+        if c == end && p.rows <= first_new {
             return Ok(out);
         }
         out.started_s.push(c as f64 * chunk_s);
+        let heard = Heard {
+            rows: &rows[..p.rows],
+            envelope: &envelope[..p.envelope],
+            beat_period_frames: p.period,
+        };
         let mut angles = Vec::new();
         let report = maker
-            .make(&rows[..h.rows], h.period, &mut out.dance, &mut angles)
+            .make(heard, &mut out.dance, &mut angles)
             .map_err(|source| ReplayError::Hop { hop: k, source })?;
         out.angles.extend_from_slice(&angles);
         out.synced.beats += report.synced.beats;

@@ -1,0 +1,15 @@
+//! What the generation thread has heard of the music when it makes a hop.
+
+use crate::features::FeatureRow;
+
+/// The music heard so far, from its start.
+#[derive(Debug, Clone, Copy)]
+pub struct Heard<'a> {
+    /// Finished feature rows.
+    pub rows: &'a [FeatureRow],
+    /// The onset envelope, which runs ahead of the rows (their onset column is its prefix):
+    /// [`crate::features::StreamingExtractor::onset_envelope`].
+    pub envelope: &'a [f32],
+    /// The beat tracker's period, frames, once it has a tempo.
+    pub beat_period_frames: Option<f64>,
+}

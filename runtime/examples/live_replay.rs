@@ -3,13 +3,15 @@
 //! mode and generated whole as `pamd generate` does, and all three are scored against the
 //! song's offline beat track.
 //!
-//!     cargo run --release -p pamd --example live_replay -- [--seconds S] [--seed N]
+//!     cargo run --release -p pamd --example live_replay -- [--seconds S] [--seeds N[,N...]]
 //!         [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] [--no-retrack]
 //!         [--aim-offline-beats] SONG...
 //!
 //! Columns: BAS − chance of the generated human dance (before retargeting), offline's PFC,
 //! the BAS ratio live ÷ offline, the beats beat sync met, and the live dance's BAS against
 //! the streamed beat column it was synced to. The model is `PAMD_MODEL` or the shipped one.
+//! With several seeds (`--seeds 0,5,9`) a table per seed follows, then the 90% goal on the
+//! means over the seeds, beside how far offline moves from one seed to another.
 //! `--aim-offline-beats` syncs every live hop to the offline beat track instead of the beats
 //! its window heard or predicted (the model still hears its own features): what live mode's
 //! beats cost, which live mode itself cannot know.
@@ -54,7 +56,7 @@ fn offline(
 
 fn main() -> anyhow::Result<()> {
     let mut seconds = 60.0f64;
-    let mut seed = 0u64;
+    let mut seeds = vec![0u64];
     let mut sync = BeatSync::default();
     let mut no_sync = false;
     let mut retrack = true;
@@ -65,7 +67,14 @@ fn main() -> anyhow::Result<()> {
     while let Some(a) = args.next() {
         match a.as_str() {
             "--seconds" => seconds = args.next().context("--seconds S")?.parse()?,
-            "--seed" => seed = args.next().context("--seed N")?.parse()?,
+            "--seed" | "--seeds" => {
+                seeds = args
+                    .next()
+                    .context("--seeds N[,N...]")?
+                    .split(',')
+                    .map(|n| n.trim().parse().with_context(|| format!("seed `{n}`")))
+                    .collect::<anyhow::Result<_>>()?;
+            }
             "--beat-sync-rate" => {
                 sync.max_rate = args.next().context("--beat-sync-rate R")?.parse()?
             }
@@ -91,62 +100,215 @@ fn main() -> anyhow::Result<()> {
     }
     anyhow::ensure!(
         !songs.is_empty(),
-        "usage: live_replay [--seconds S] [--seed N] [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] [--no-retrack] [--aim-offline-beats] SONG..."
+        "usage: live_replay [--seconds S] [--seeds N[,N...]] [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] [--no-retrack] [--aim-offline-beats] SONG..."
     );
     let dir = common::model_dir();
     let robot = pamd::robot::load("op3")?;
-    println!(
-        "| song | offline BAS − chance | offline PFC | synced | lookahead BAS − chance | ratio | synced | on streamed beats | delay BAS − chance | ratio | synced | on streamed beats |"
-    );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let settings = Settings {
+        sync: (!no_sync).then_some(sync),
+        tracker,
+        retrack,
+        aim_offline,
+    };
+    let mut music = Vec::new();
     for path in &songs {
         let samples = common::load_excerpt(path, seconds)?;
         let beats = Extractor::new().offline(&samples)?.events(BEAT.start);
-        let (off_dance, off_synced, off_pfc) =
-            offline(&dir, &samples, seed, (!no_sync).then_some(sync))?;
-        let off = score(&off_dance, &beats);
         let name = path
             .file_stem()
             .map_or(String::new(), |n| n.to_string_lossy().into());
-        let mut row = format!(
-            "| {name} | {:.3} − {:.3} = {:+.3} | {:.2} | {}/{} |",
-            off.score,
-            off.chance,
-            off.score - off.chance,
-            off_pfc.unwrap_or(f64::NAN),
-            off_synced.matched,
-            off_synced.beats
-        );
-        for mode in [LiveMode::Lookahead, LiveMode::Delay] {
-            let config = LiveConfig {
-                mode,
-                beat_sync: (!no_sync).then_some(sync),
-                tracker,
-                retrack_beats: retrack,
-                ..LiveConfig::default()
-            };
-            let windows = ModelWindows::load(&dir, Threads(1), seed)?;
-            let mut maker = HopMaker::new(Box::new(windows), None, robot.clone(), &config);
-            if aim_offline {
-                maker.aim_at(beats.clone());
-            }
-            let live = replay(&samples, &mut maker, config)
-                .with_context(|| format!("replaying {}", path.display()))?;
-            let s = score(&live.dance, &beats);
-            let own = score(&live.dance, &live.beats);
-            row += &format!(
-                " {:.3} − {:.3} = {:+.3} | {:.0}% | {}/{} | {:.3} − {:.3} |",
-                s.score,
-                s.chance,
-                s.score - s.chance,
-                100.0 * s.score / off.score,
-                live.synced.matched,
-                live.synced.beats,
-                own.score,
-                own.chance
-            );
-        }
-        println!("{row}");
+        music.push(Song {
+            name,
+            path: path.clone(),
+            samples,
+            beats,
+        });
     }
+    let mut scores = Vec::new();
+    for &seed in &seeds {
+        println!("seed {seed}\n");
+        println!(
+            "| song | offline BAS − chance | offline PFC | synced | lookahead BAS − chance | ratio | synced | aimed on beat | on streamed beats | delay BAS − chance | ratio | synced | aimed on beat | on streamed beats |"
+        );
+        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        let mut at_seed = Vec::new();
+        for song in &music {
+            let (row, scores) = song_row(&dir, &robot, song, seed, settings)?;
+            println!("{row}");
+            at_seed.push(scores);
+        }
+        println!();
+        scores.push(at_seed);
+    }
+    if seeds.len() > 1 {
+        print_spread(&music, &seeds, &scores);
+    }
+    print_aimed(&scores);
     Ok(())
+}
+
+/// A song's excerpt and its offline beat track.
+struct Song {
+    name: String,
+    path: PathBuf,
+    samples: Vec<f32>,
+    beats: Vec<usize>,
+}
+
+/// How every run is made.
+#[derive(Clone, Copy)]
+struct Settings {
+    sync: Option<BeatSync>,
+    tracker: TrackerConfig,
+    retrack: bool,
+    aim_offline: bool,
+}
+
+/// One song at one seed, against its offline beats.
+struct Scores {
+    /// BAS: offline, lookahead, delay.
+    bas: [f64; 3],
+    /// Lookahead's and delay's aimed beats ([`pamd::live::replay::Replayed::aimed`]): how
+    /// many lie within 3 frames of an offline beat, of how many.
+    aimed: [(usize, usize); 2],
+}
+
+/// Of `aimed`, how many lie within 3 frames of one of `beats`.
+fn on_beat(aimed: &[usize], beats: &[usize]) -> usize {
+    aimed
+        .iter()
+        .filter(|&&a| beats.iter().any(|&b| a.abs_diff(b) <= 3))
+        .count()
+}
+
+/// One song at one seed: the table row and its scores.
+fn song_row(
+    dir: &Path,
+    robot: &pamd::robot::Robot,
+    song: &Song,
+    seed: u64,
+    settings: Settings,
+) -> anyhow::Result<(String, Scores)> {
+    let (off_dance, off_synced, off_pfc) = offline(dir, &song.samples, seed, settings.sync)?;
+    let off = score(&off_dance, &song.beats);
+    let mut scores = Scores {
+        bas: [off.score, 0.0, 0.0],
+        aimed: [(0, 0); 2],
+    };
+    let mut row = format!(
+        "| {} | {:.3} − {:.3} = {:+.3} | {:.2} | {}/{} |",
+        song.name,
+        off.score,
+        off.chance,
+        off.score - off.chance,
+        off_pfc.unwrap_or(f64::NAN),
+        off_synced.matched,
+        off_synced.beats
+    );
+    for (m, mode) in [LiveMode::Lookahead, LiveMode::Delay]
+        .into_iter()
+        .enumerate()
+    {
+        let config = LiveConfig {
+            mode,
+            beat_sync: settings.sync,
+            tracker: settings.tracker,
+            retrack_beats: settings.retrack,
+            ..LiveConfig::default()
+        };
+        let windows = ModelWindows::load(dir, Threads(1), seed)?;
+        let mut maker = HopMaker::new(Box::new(windows), None, robot.clone(), &config);
+        if settings.aim_offline {
+            maker.aim_at(song.beats.clone());
+        }
+        let live = replay(&song.samples, &mut maker, config)
+            .with_context(|| format!("replaying {}", song.path.display()))?;
+        let s = score(&live.dance, &song.beats);
+        let own = score(&live.dance, &live.beats);
+        let aimed = (on_beat(&live.aimed, &song.beats), live.aimed.len());
+        scores.bas[m + 1] = s.score;
+        scores.aimed[m] = aimed;
+        row += &format!(
+            " {:.3} − {:.3} = {:+.3} | {:.0}% | {}/{} | {:.0}% | {:.3} − {:.3} |",
+            s.score,
+            s.chance,
+            s.score - s.chance,
+            100.0 * s.score / off.score,
+            live.synced.matched,
+            live.synced.beats,
+            100.0 * aimed.0 as f64 / aimed.1.max(1) as f64,
+            own.score,
+            own.chance
+        );
+    }
+    Ok((row, scores))
+}
+
+/// The live goal on the mean over seeds, beside how far offline itself moves between seeds:
+/// per song, live BAS ÷ offline BAS, each averaged over the seeds, and offline at one seed ÷
+/// offline at another, averaged over the ordered pairs; then the counts at 90% or more.
+fn print_spread(music: &[Song], seeds: &[u64], scores: &[Vec<Scores>]) {
+    let n = seeds.len() as f64;
+    let bas: Vec<Vec<[f64; 3]>> = scores
+        .iter()
+        .map(|s| s.iter().map(|s| s.bas).collect())
+        .collect();
+    let mean = |song: usize, k: usize| bas.iter().map(|s| s[song][k]).sum::<f64>() / n;
+    let seed_list: Vec<String> = seeds.iter().map(u64::to_string).collect();
+    println!(
+        "Over seeds {}: BAS ÷ offline BAS, each the mean over seeds; offline ÷ offline at another seed, the mean over pairs\n",
+        seed_list.join(", ")
+    );
+    println!("| song | lookahead | delay | offline at another seed |");
+    println!("|---|---|---|---|");
+    let (mut look_ok, mut delay_ok) = (0, 0);
+    let mut pairs = Vec::new();
+    for (i, song) in music.iter().enumerate() {
+        let (look, delay) = (mean(i, 1) / mean(i, 0), mean(i, 2) / mean(i, 0));
+        look_ok += usize::from(look >= 0.9);
+        delay_ok += usize::from(delay >= 0.9);
+        let song_pairs: Vec<f64> = (0..bas.len())
+            .flat_map(|a| (0..bas.len()).filter(move |&b| b != a).map(move |b| (a, b)))
+            .map(|(a, b)| bas[b][i][0] / bas[a][i][0])
+            .collect();
+        let other = song_pairs.iter().sum::<f64>() / song_pairs.len() as f64;
+        pairs.extend(song_pairs);
+        println!(
+            "| {} | {:.0}% | {:.0}% | {:.0}% |",
+            song.name,
+            100.0 * look,
+            100.0 * delay,
+            100.0 * other
+        );
+    }
+    let runs = |k: usize| bas.iter().flatten().filter(|b| b[k] >= 0.9 * b[0]).count();
+    let total = bas.len() * music.len();
+    println!(
+        "\nSongs at 90% or more on the means: lookahead {look_ok}/{}, delay {delay_ok}/{}.",
+        music.len(),
+        music.len()
+    );
+    println!(
+        "Single runs at 90% of offline at their seed or more: lookahead {}/{total}, delay {}/{total}; offline at another seed {}/{} pairs.",
+        runs(1),
+        runs(2),
+        pairs.iter().filter(|&&r| r >= 0.9).count(),
+        pairs.len()
+    );
+}
+
+/// Of all the beats sync aimed at, in every run, the share within 3 frames of an offline
+/// beat, per mode.
+fn print_aimed(scores: &[Vec<Scores>]) {
+    let aimed = |m: usize| {
+        let (on, all) = scores.iter().flatten().fold((0, 0), |(on, all), s| {
+            (on + s.aimed[m].0, all + s.aimed[m].1)
+        });
+        100.0 * on as f64 / all.max(1) as f64
+    };
+    println!(
+        "Beats sync aimed at within 3 frames of an offline beat: lookahead {:.1}%, delay {:.1}%.",
+        aimed(0),
+        aimed(1)
+    );
 }

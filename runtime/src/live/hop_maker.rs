@@ -103,6 +103,8 @@ pub struct HopMaker {
     keep: Vec<Pose>,
     /// Every frame played so far, for the stance reference.
     humans: Vec<HumanFrame>,
+    /// The beats sync aimed each hop at in the frames it played, music frames.
+    aimed: Vec<usize>,
     /// Beats (music frames) to sync every hop to instead of its window's: a measurement of
     /// what the heard and predicted beats cost ([`HopMaker::aim_at`]).
     aim: Option<Vec<usize>>,
@@ -136,6 +138,7 @@ impl HopMaker {
             retrack: config.retrack_beats,
             keep: Vec::new(),
             humans: Vec::new(),
+            aimed: Vec::new(),
             aim: None,
             next: 0,
         }
@@ -147,6 +150,12 @@ impl HopMaker {
     /// live mode cannot know these beats.
     pub fn aim_at(&mut self, beats: Vec<usize>) {
         self.aim = Some(beats);
+    }
+
+    /// The beats beat sync aimed the hops at in the frames they played, so far, in music
+    /// frames from the start: heard, re-tracked or predicted, as each hop had them.
+    pub fn aimed_beats(&self) -> &[usize] {
+        &self.aimed
     }
 
     /// Frames in a window.
@@ -227,6 +236,12 @@ impl HopMaker {
                         .collect(),
                     None => events(&features, BEAT.start),
                 };
+                self.aimed.extend(
+                    beats
+                        .iter()
+                        .filter(|b| played.contains(b))
+                        .map(|b| window_start + b),
+                );
                 let (timed, synced) =
                     sync.apply_between(&window_poses, &beats, played.start, played.end);
                 report.synced = synced;
@@ -421,8 +436,15 @@ mod tests {
             assert!(log.features.iter().flatten().all(|r| r[BEAT.start] == 0.0));
             if aimed {
                 assert!(beats >= 15 && matched > 0, "{matched} of {beats}");
+                let played: Vec<usize> = aim
+                    .iter()
+                    .copied()
+                    .filter(|&b| b < maker.first_new_frame(4))
+                    .collect();
+                assert_eq!(maker.aimed_beats(), played);
             } else {
                 assert_eq!((beats, matched), (0, 0));
+                assert!(maker.aimed_beats().is_empty());
             }
         }
     }

@@ -41,6 +41,9 @@ pub struct Replayed {
     pub synced: Synced,
     /// The streamed beat column over the whole song, frames: the beats the hops heard.
     pub beats: Vec<usize>,
+    /// The beats beat sync aimed each hop at in the frames it played
+    /// ([`HopMaker::aimed_beats`]).
+    pub aimed: Vec<usize>,
 }
 
 /// What the features thread had published after each audio chunk.
@@ -112,6 +115,7 @@ pub fn replay(
         }
         let p = &published[c];
         if c == end && p.rows <= first_new {
+            out.aimed = maker.aimed_beats().to_vec();
             return Ok(out);
         }
         out.started_s.push(c as f64 * chunk_s);

@@ -124,8 +124,7 @@ fn main() -> anyhow::Result<()> {
         let mut heard = Vec::new();
         for chunk in audio.chunks(HOP) {
             stream.push(chunk, &mut rows)?;
-            let onsets = stream.onset_envelope();
-            envelope.extend_from_slice(&onsets[envelope.len()..]);
+            envelope.extend_from_slice(stream.onset_envelope_from(envelope.len()));
             if let Some(t) = stream.tracker().tempo() {
                 heard.push((rows.len(), envelope.len(), t));
             }

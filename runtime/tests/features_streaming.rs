@@ -217,7 +217,9 @@ fn the_onset_envelope_runs_ahead_of_the_rows_and_never_changes() {
         }
         if !rows.is_empty() {
             assert_eq!(env.len() - rows.len(), 56, "the envelope's lead");
+            assert_eq!(s.onset_envelope_from(rows.len()), &env[rows.len()..]);
         }
+        assert!(s.onset_envelope_from(env.len() + 1).is_empty());
         envelopes.push(env.to_vec());
     }
     s.finish(&mut rows).expect("finish");

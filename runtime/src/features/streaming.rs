@@ -142,6 +142,12 @@ impl StreamingExtractor {
         }
     }
 
+    /// The onset envelope from frame `first` on (empty until it gets there): what is new to
+    /// a reader who holds its first `first` frames.
+    pub fn onset_envelope_from(&self, first: usize) -> &[f32] {
+        self.onset_envelope().get(first..).unwrap_or_default()
+    }
+
     /// Rows emitted so far.
     pub fn emitted(&self) -> usize {
         self.emitted

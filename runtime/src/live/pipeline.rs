@@ -272,9 +272,8 @@ fn features_thread(
         stats
             .feature_frames
             .store(extractor.emitted() as u64, Ordering::Relaxed);
-        let envelope = extractor.onset_envelope();
-        let new_onsets = envelope.get(envelope_sent..).unwrap_or_default();
-        envelope_sent = envelope_sent.max(envelope.len());
+        let new_onsets = extractor.onset_envelope_from(envelope_sent);
+        envelope_sent += new_onsets.len();
         (rows.is_empty() && new_onsets.is_empty())
             || rows_tx
                 .send(FeatureMessage::Heard {

@@ -72,8 +72,7 @@ pub fn replay(
         period: None,
     }];
     let mut publish = |x: &StreamingExtractor, rows: &[FeatureRow]| {
-        let heard = x.onset_envelope();
-        envelope.extend_from_slice(heard.get(envelope.len()..).unwrap_or_default());
+        envelope.extend_from_slice(x.onset_envelope_from(envelope.len()));
         Published {
             rows: rows.len(),
             envelope: envelope.len(),

@@ -1,4 +1,4 @@
-//! One hop of live dance from the rows heard so far: the window's features (heard, then
+//! One hop of live dance from the music heard so far: the window's features (heard, then
 //! predicted from the beat grid), the window with its overlap inpainted, the plausibility
 //! monitor, beat sync and retargeting. The generation thread runs it when a hop is due;
 //! [`super::replay`] runs it on a song without the clock.

@@ -1,5 +1,6 @@
 //! Lookahead: the features of music not heard yet, predicted from the beat grid. Music
-//! repeats by bars, so the frames one bar (four beats) back stand in for the frames ahead.
+//! repeats by bars, so the frames one bar (four beats) back stand in for the frames ahead;
+//! where the onset envelope has been heard past the rows, its onsets and beats are real.
 
 use super::Heard;
 use crate::beat::retrack::Retracked;

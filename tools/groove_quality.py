@@ -50,13 +50,13 @@ def main():
         lock = lambda k: (r["phase_lock"][k] and
                           f"{r['phase_lock'][k]['strength']:.3f} ({r['phase_lock'][k]['chance']:.3f})") or "-"
         print(f"| {style} | {bpm} | {r['bas']:.3f} ({r['bas_chance']:.3f}) | {lock('kinematic')} | "
-              f"{lock('pelvis')} | {r['pfc']:.2f} | {r['diversity_m'] or 0:.3f} |", flush=True)
+              f"{lock('pelvis')} | {r['pfc']:.3f} | {r['diversity_m'] or 0:.3f} |", flush=True)
     mean = lambda f: sum(f(r) for r in rows) / len(rows)
     ml = lambda k, f: mean(lambda r: (r["phase_lock"][k] or {f: 0.0})[f])
     print(f"| mean | | {mean(lambda r: r['bas']):.3f} ({mean(lambda r: r['bas_chance']):.3f}) | "
           f"{ml('kinematic', 'strength'):.3f} ({ml('kinematic', 'chance'):.3f}) | "
           f"{ml('pelvis', 'strength'):.3f} ({ml('pelvis', 'chance'):.3f}) | "
-          f"{mean(lambda r: r['pfc']):.2f} | {mean(lambda r: r['diversity_m'] or 0):.3f} |")
+          f"{mean(lambda r: r['pfc']):.3f} | {mean(lambda r: r['diversity_m'] or 0):.3f} |")
 
 
 if __name__ == "__main__":

@@ -43,7 +43,7 @@ bas, chance = mean(lambda r: r["bas"]), mean(lambda r: r["bas_chance"])
 past = mean(lambda r: r["plausibility"]["past_threshold"] / r["plausibility"]["frames"])
 lock = lambda k, f: mean(lambda r: (r["phase_lock"][k] or {f: 0.0})[f])
 locks = " | ".join(f"{lock(k, 'strength'):.3f} ({lock(k, 'chance'):.3f})" for k in ("kinematic", "pelvis"))
-print(f"| {setting} | {bas:.3f} | {chance:.3f} | {bas - chance:+.3f} | {locks} | {mean(lambda r: r['pfc']):.2f} "
+print(f"| {setting} | {bas:.3f} | {chance:.3f} | {bas - chance:+.3f} | {locks} | {mean(lambda r: r['pfc']):.3f} "
       f"| {sum(len(r['pelvis_flips']) for r in rows)} | {mean(lambda r: r['diversity_m']):.3f} | {100 * past:.1f}% |")
 PY
 done

@@ -4,7 +4,7 @@
 //! song's offline beat track.
 //!
 //!     cargo run --release -p pamd --example live_replay -- [--seconds S] [--seeds N[,N...]]
-//!         [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] [--no-retrack]
+//!         [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-skate W] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] [--no-retrack]
 //!         [--aim-offline-beats] SONG...
 //!
 //! Columns: BAS − chance of the generated human dance (before retargeting), offline's PFC,
@@ -78,6 +78,9 @@ fn main() -> anyhow::Result<()> {
             "--beat-sync-rate" => {
                 sync.max_rate = args.next().context("--beat-sync-rate R")?.parse()?
             }
+            "--beat-sync-skate" => {
+                sync.skate_weight = args.next().context("--beat-sync-skate W")?.parse()?
+            }
             "--no-beat-sync" => no_sync = true,
             "--no-retrack" => retrack = false,
             "--aim-offline-beats" => aim_offline = true,
@@ -100,7 +103,7 @@ fn main() -> anyhow::Result<()> {
     }
     anyhow::ensure!(
         !songs.is_empty(),
-        "usage: live_replay [--seconds S] [--seeds N[,N...]] [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] [--no-retrack] [--aim-offline-beats] SONG..."
+        "usage: live_replay [--seconds S] [--seeds N[,N...]] [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-skate W] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] [--no-retrack] [--aim-offline-beats] SONG..."
     );
     let dir = common::model_dir();
     let robot = pamd::robot::load("op3")?;

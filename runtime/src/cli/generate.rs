@@ -63,6 +63,10 @@ pub struct GenerateArgs {
     /// and nudging the knots that missed.
     #[arg(long)]
     beat_sync_open_loop: bool,
+    /// Beat sync: the matched beats given up for each frame of foot skating a retiming adds,
+    /// in frames of the dance's own mean skating (0: match the most beats).
+    #[arg(long, value_name = "BEATS", default_value_t = BeatSync::default().skate_weight)]
+    beat_sync_skate: f64,
 }
 
 /// Runs `pamd generate`.
@@ -89,6 +93,12 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         bail!(
             "--beat-sync-accent {}: expected a share from 0 to 0.5",
             args.beat_sync_accent
+        );
+    }
+    if !(args.beat_sync_skate.is_finite() && args.beat_sync_skate >= 0.0) {
+        bail!(
+            "--beat-sync-skate {}: expected a weight of 0 or more",
+            args.beat_sync_skate
         );
     }
     if args.threads == 0 {
@@ -171,6 +181,7 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
             max_rate: args.beat_sync_rate,
             accent: args.beat_sync_accent,
             closed_loop: !args.beat_sync_open_loop,
+            skate_weight: args.beat_sync_skate,
         };
         let (synced, s) = sync.apply_motion(&dance.motion, &beats);
         eprintln!(

@@ -11,36 +11,48 @@ const FEET: [usize; 4] = [7, 10, 8, 11];
 
 /// PFC of joint positions (z-up world, metres, 30 fps); `None` under three frames.
 pub fn pfc(positions: &[[Vec3; JOINTS]]) -> Option<f64> {
-    if positions.len() < 3 {
+    let terms = contact_terms(positions);
+    if terms.is_empty() {
         return None;
     }
-    let dt = 1.0 / 30.0;
-    let root_v: Vec<Vec3> = positions
-        .windows(2)
-        .map(|w| (w[1][0] - w[0][0]) / dt)
-        .collect();
-    let root_a: Vec<f64> = root_v
-        .windows(2)
-        .map(|w| {
-            let mut a = (w[1] - w[0]) / dt;
-            a.z = a.z.max(0.0);
-            f64::from(a.length())
-        })
-        .collect();
-    let peak = root_a.iter().copied().fold(0.0, f64::max);
+    let peak = terms.iter().map(|t| t.root_accel).fold(0.0, f64::max);
     let scale = if peak > 0.0 { peak } else { 1.0 };
-    let total: f64 = positions
+    let total: f64 = terms.iter().map(|t| t.skate() / scale).sum();
+    Some(total / terms.len() as f64 * 1e4)
+}
+
+/// PFC's integrand at one frame, before the root's acceleration is scaled by its peak.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactTerm {
+    /// The slower left foot joint's horizontal speed times the slower right one's, (m/frame)².
+    pub feet: f64,
+    /// The root's acceleration, its upward part clamped at zero, m/s².
+    pub root_accel: f64,
+}
+
+impl ContactTerm {
+    /// Feet that slide while the body accelerates: the product PFC averages.
+    pub fn skate(&self) -> f64 {
+        self.feet * self.root_accel
+    }
+}
+
+/// PFC's integrand at frames 1..n−1 (the root's acceleration is centred there, the feet's
+/// speed taken to the next frame, as EDGE does); empty under three frames.
+pub fn contact_terms(positions: &[[Vec3; JOINTS]]) -> Vec<ContactTerm> {
+    let dt = 1.0 / 30.0;
+    positions
         .windows(3)
-        .zip(&root_a)
-        .map(|(w, a)| {
-            let v = |k: usize| {
-                let d = w[2][FEET[k]] - w[1][FEET[k]];
-                f64::from(d.truncate().length())
-            };
-            v(0).min(v(1)) * v(2).min(v(3)) * a / scale
+        .map(|w| {
+            let mut a = (w[2][0] - 2.0 * w[1][0] + w[0][0]) / (dt * dt);
+            a.z = a.z.max(0.0);
+            let v = |k: usize| f64::from((w[2][FEET[k]] - w[1][FEET[k]]).truncate().length());
+            ContactTerm {
+                feet: v(0).min(v(1)) * v(2).min(v(3)),
+                root_accel: f64::from(a.length()),
+            }
         })
-        .sum();
-    Some(total / root_a.len() as f64 * 1e4)
+        .collect()
 }
 
 #[cfg(test)]

@@ -17,6 +17,8 @@ use super::fk::joint_positions;
 use super::pose::{Motion, Pose};
 use super::resample::interpolate;
 use crate::eval::bas::kinematic_beats;
+use crate::eval::pfc::contact_terms;
+use refine::Points;
 
 /// How far the retiming may go.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,6 +35,10 @@ pub struct BeatSync {
     /// Whether knots are nudged or dropped where the speed minima they leave land off the
     /// beat (the `refine` module).
     pub closed_loop: bool,
+    /// The matched beats given up for each frame's worth of foot skating a retiming adds
+    /// (PFC's integrand, in units of the dance's mean): 0 matches the most beats whatever
+    /// the feet do. Speeding a stretch up by a rate r multiplies its skating by about r⁴.
+    pub skate_weight: f64,
 }
 
 impl Default for BeatSync {
@@ -44,6 +50,7 @@ impl Default for BeatSync {
             max_rate: 1.5,
             accent: DEFAULT_ACCENT,
             closed_loop: true,
+            skate_weight: DEFAULT_SKATE_WEIGHT,
         }
     }
 }
@@ -57,6 +64,13 @@ const RATE_SAMPLES: usize = 32;
 /// [`BeatSync::accent`]'s default: none. An accent of 0.2 raised BAS by about 0.01 on
 /// held-out songs and PFC by 0.04 (`examples/live_replay`), a poor trade.
 pub const DEFAULT_ACCENT: f64 = 0.0;
+
+/// [`BeatSync::skate_weight`]'s default.
+pub const DEFAULT_SKATE_WEIGHT: f64 = 0.0;
+
+/// The most output frames of a segment at which its added skating is summed; a longer
+/// segment is sampled at a stride (its rate is near 1 there, so the sum is small).
+const SKATE_SAMPLES: usize = 96;
 
 /// The stretch of a map between two knots, `len` output frames showing `len + extra`
 /// source frames. Its rate is 1 at both knots, less the accent at a met beat, with zero
@@ -101,6 +115,93 @@ impl Segment {
         1.0 + self.extra / self.len * (1.0 - (tau * u).cos())
             + self.accent_end * accent_shape(u)
             + self.accent_start * accent_shape(1.0 - u)
+    }
+}
+
+/// A chain of knots from the start, as the matching weighs it.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Chain {
+    /// Beats matched less the skating added, at [`BeatSync::skate_weight`].
+    score: f64,
+    /// Total shift of the kinematic beats moved, frames.
+    shift: usize,
+}
+
+impl Chain {
+    /// This chain and one more segment, which meets `matched` beats, adds `skate` and moves
+    /// its knot by `shift` frames.
+    fn then(self, matched: usize, skate: f64, shift: usize) -> Self {
+        Self {
+            score: self.score + matched as f64 - skate,
+            shift: self.shift + shift,
+        }
+    }
+
+    /// Whether this chain is better: a higher score, ties to the least shift.
+    fn beats(&self, other: &Self) -> bool {
+        const TIE: f64 = 1e-9;
+        self.score > other.score + TIE
+            || (self.score > other.score - TIE && self.shift < other.shift)
+    }
+}
+
+/// The foot skating a retiming adds, weighed against the beats it meets: PFC's integrand,
+/// in units of its mean over the source dance.
+#[derive(Debug, Clone, Default)]
+struct Skating {
+    /// The integrand at each source frame over its mean; empty where nothing is weighed.
+    per_frame: Vec<f64>,
+    weight: f64,
+}
+
+impl Skating {
+    /// The skating of the dance at `positions`, weighed by `weight`; none at weight 0 or
+    /// where the feet never skate. The first and last frames take their neighbours' values.
+    fn of(positions: &[Points], weight: f64) -> Self {
+        if weight <= 0.0 {
+            return Self::default();
+        }
+        let terms: Vec<f64> = contact_terms(positions).iter().map(|t| t.skate()).collect();
+        let mean = terms.iter().sum::<f64>() / terms.len().max(1) as f64;
+        let (Some(&first), Some(&last)) = (terms.first(), terms.last()) else {
+            return Self::default();
+        };
+        if mean <= 0.0 {
+            return Self::default();
+        }
+        let per_frame = std::iter::once(first)
+            .chain(terms.iter().copied())
+            .chain(std::iter::once(last))
+            .map(|t| t / mean)
+            .collect();
+        Self { per_frame, weight }
+    }
+
+    /// The weighed skating `segment` adds from source frame `k0` on: played at rate r, an
+    /// output frame shows r source frames, its feet move r times as far and its root
+    /// accelerates r² times as hard, so it skates r⁴ times a source frame.
+    fn added(&self, segment: Segment, k0: usize) -> f64 {
+        let Some(last) = self.per_frame.len().checked_sub(1) else {
+            return 0.0;
+        };
+        if segment.len < 1.0 {
+            return 0.0;
+        }
+        let at = |s: f64| {
+            let s = s.clamp(0.0, last as f64);
+            let k = s.floor() as usize;
+            let next = self.per_frame[(k + 1).min(last)];
+            self.per_frame[k] + (next - self.per_frame[k]) * (s - k as f64)
+        };
+        let stride = (segment.len / SKATE_SAMPLES as f64).ceil().max(1.0);
+        let mut sum = 0.0;
+        let mut x = stride;
+        while x <= segment.len {
+            let r = segment.rate(x / segment.len);
+            sum += at(k0 as f64 + segment.source(x)) * (r.powi(4) - r);
+            x += stride;
+        }
+        self.weight * sum * stride
     }
 }
 
@@ -182,17 +283,20 @@ impl BeatSync {
     /// as [`kinematic_beats`] gives them) and `music_beats` (frame indices): the most music
     /// beats matched, ties broken by the least total shift. The first and last frames stay.
     pub fn map(&self, motion_beats: &[usize], music_beats: &[usize], frames: usize) -> TimeMap {
-        self.map_span(motion_beats, music_beats, 0, frames, frames, false)
+        let none = Skating::default();
+        self.map_span(motion_beats, music_beats, &none, 0, frames, frames, false)
     }
 
     /// The map for output frames `start..end` of `frames` source frames, starting at source
     /// frame `start`. With `free_end`, the last output frame may show another source frame:
     /// after the last beat met the dance plays on at rate 1, behind, or ahead into the
-    /// source frames past `end`.
+    /// source frames past `end`. The matching weighs the beats met against the skating added.
+    #[allow(clippy::too_many_arguments)]
     fn map_span(
         &self,
         motion_beats: &[usize],
         music_beats: &[usize],
+        skating: &Skating,
         start: usize,
         end: usize,
         frames: usize,
@@ -219,38 +323,45 @@ impl BeatSync {
         }
         nodes.sort_unstable();
         nodes.dedup();
-        // best[i]: (beats matched, -total shift) of the best chain from the start to node i.
-        let mut best: Vec<Option<(usize, i64)>> = vec![None; nodes.len()];
+        // best[i]: the best chain from the start to node i.
+        let mut best: Vec<Option<Chain>> = vec![None; nodes.len()];
         let mut from = vec![0usize; nodes.len()];
-        best[0] = Some((0, 0));
+        best[0] = Some(Chain::default());
         for i in 1..nodes.len() {
             let (b, k) = nodes[i];
             // The start and the last LOOKBACK nodes: a chain skips that many only where no
             // node between is reachable, and an hour-long song stays linear in its beats.
             let near = i.saturating_sub(LOOKBACK).max(1);
             for j in std::iter::once(0).chain(near..i) {
-                let (Some((n, s)), (bj, kj)) = (best[j], nodes[j]) else {
+                let (Some(chain), (bj, kj)) = (best[j], nodes[j]) else {
                     continue;
                 };
                 if bj >= b || kj >= k || !self.rate_ok(b - bj, k - kj, j > 0, true) {
                     continue;
                 }
-                let cand = (n + 1, s - k.abs_diff(b) as i64);
-                if best[i].is_none_or(|cur| cand > cur) {
+                let added = skating.added(self.segment((bj, kj), (b, k), j > 0, true), kj);
+                let cand = chain.then(1, added, k.abs_diff(b));
+                if best[i].is_none_or(|cur| cand.beats(&cur)) {
                     best[i] = Some(cand);
                     from[i] = j;
                 }
             }
         }
-        let Some((i, end)) = (0..nodes.len())
-            .filter_map(|i| {
-                let end = self.end_after(nodes[i], i > 0, last, src_last, free_end)?;
-                let (n, s) = best[i]?;
-                Some(((n, s - last.abs_diff(end.1) as i64), i, end))
-            })
-            .max()
-            .map(|(_, i, end)| (i, end))
-        else {
+        let mut end = None::<(Chain, usize, (usize, usize))>;
+        for (i, node) in nodes.iter().enumerate() {
+            let (Some(chain), Some(knot)) = (
+                best[i],
+                self.end_after(*node, i > 0, last, src_last, free_end),
+            ) else {
+                continue;
+            };
+            let added = skating.added(self.segment(*node, knot, i > 0, false), node.1);
+            let cand = chain.then(0, added, last.abs_diff(knot.1));
+            if end.is_none_or(|(cur, ..)| !cur.beats(&cand)) {
+                end = Some((cand, i, knot));
+            }
+        }
+        let Some((_, i, end)) = end else {
             return identity;
         };
         let mut knots = vec![end, nodes[i]];
@@ -293,17 +404,29 @@ impl BeatSync {
     /// Whether `out` output frames can show `src` source frames, between knots that are met
     /// beats or not, with the rate inside the bounds throughout.
     fn rate_ok(&self, out: usize, src: usize, start_beat: bool, end_beat: bool) -> bool {
-        let accent = |beat: bool| if beat { self.accent } else { 0.0 };
-        let segment = Segment {
-            len: out as f64,
-            extra: src as f64 - out as f64,
-            accent_start: accent(start_beat),
-            accent_end: accent(end_beat),
-        };
+        let segment = self.segment((0, 0), (out, src), start_beat, end_beat);
         (0..=RATE_SAMPLES).all(|i| {
             let r = segment.rate(i as f64 / RATE_SAMPLES as f64);
             r <= self.max_rate + 1e-12 && r * self.max_rate >= 1.0 - 1e-12
         })
+    }
+
+    /// The segment from knot `(b0, k0)` to knot `(b1, k1)`, between knots that are met beats
+    /// or not.
+    fn segment(
+        &self,
+        (b0, k0): (usize, usize),
+        (b1, k1): (usize, usize),
+        start_beat: bool,
+        end_beat: bool,
+    ) -> Segment {
+        let accent = |beat: bool| if beat { self.accent } else { 0.0 };
+        Segment {
+            len: b1 as f64 - b0 as f64,
+            extra: (k1 as f64 - k0 as f64) - (b1 as f64 - b0 as f64),
+            accent_start: accent(start_beat),
+            accent_end: accent(end_beat),
+        }
     }
 
     /// `poses` retimed onto `music_beats` (frame indices into `poses`).
@@ -375,9 +498,11 @@ impl BeatSync {
     ) -> (TimeMap, Synced) {
         let positions: Vec<_> = poses.iter().map(joint_positions).collect();
         let motion_beats = kinematic_beats(&positions);
+        let skating = Skating::of(&positions, self.skate_weight);
         let mut map = self.map_span(
             &motion_beats,
             music_beats,
+            &skating,
             from,
             until,
             poses.len(),
@@ -495,6 +620,7 @@ mod tests {
         max_rate: 1.5,
         accent: 0.0,
         closed_loop: false,
+        skate_weight: 0.0,
     };
 
     /// The hop's frames after the played ones, and their kinematic beats from 80 on.
@@ -672,6 +798,59 @@ mod tests {
             closed_total > open_total + 0.1,
             "BAS summed over four phases: open {open_total}, closed {closed_total}"
         );
+    }
+
+    #[test]
+    fn a_stretch_played_faster_skates_more_and_slower_less() {
+        let skating = Skating {
+            per_frame: vec![1.0; 200],
+            weight: 1.0,
+        };
+        let stretch =
+            |src: usize| BeatSync::default().segment((10, 10), (40, 10 + src), true, true);
+        let (same, faster, slower) = (
+            skating.added(stretch(30), 10),
+            skating.added(stretch(36), 10),
+            skating.added(stretch(24), 10),
+        );
+        assert!(same.abs() < 1e-9, "{same}");
+        // 36 source frames in 30: at least (36/30)^4 x 30 - 36 = 26.2 frames more.
+        assert!(faster > 26.0, "{faster}");
+        assert!(slower < 0.0, "{slower}");
+        assert_eq!(Skating::default().added(stretch(36), 10), 0.0);
+    }
+
+    #[test]
+    fn weighing_the_skating_trades_beats_for_planted_feet() {
+        // The feet move with the pelvis, so speeding a stretch up makes them skate more.
+        // Skating is PFC's integrand summed, before PFC scales it by the root's peak
+        // acceleration (which a retiming also moves).
+        let beats: Vec<usize> = (0..14).map(|i| 12 + 20 * i).collect();
+        let skating = |poses: &[Pose]| -> f64 {
+            let points: Vec<_> = poses.iter().map(joint_positions).collect();
+            contact_terms(&points).iter().map(|t| t.skate()).sum()
+        };
+        for phase in [0.0, 5.0, 11.0, 17.0] {
+            let dance = swinging(290, 23.0, phase);
+            let (free, free_sync) = BeatSync::default().apply(&dance, &beats);
+            // Every beat here needs its own shift, and a steep one: worth more than a match.
+            let weighed_sync = BeatSync {
+                skate_weight: 0.2,
+                ..BeatSync::default()
+            };
+            let (weighed, s) = weighed_sync.apply(&dance, &beats);
+            let (before, free_skate, weighed_skate) =
+                (skating(&dance), skating(&free), skating(&weighed));
+            assert!(
+                free_skate > 1.3 * before && weighed_skate < 1.05 * before,
+                "phase {phase}: skating {before} -> {free_skate} free, {weighed_skate} weighed"
+            );
+            assert!(
+                s.matched > 0 && s.matched <= free_sync.matched,
+                "phase {phase}: {s:?} against {free_sync:?}"
+            );
+            assert_eq!((weighed[0], weighed[289]), (dance[0], dance[289]));
+        }
     }
 
     #[test]

@@ -12,7 +12,7 @@ use crate::audio::load_mono;
 use crate::features::{self, Extractor};
 use crate::model::{Generation, Manifest, Threads, default_dir};
 use crate::motion::Metadata;
-use crate::motion::beat_sync::BeatSync;
+use crate::motion::beat_sync::{BeatSync, WHOLE_DANCE_SKATE_WEIGHT};
 use crate::sampler::{Generator, SeededNoise, ddim_eta, guidance_weight, prepare_music};
 
 /// `pamd generate` arguments.
@@ -65,7 +65,7 @@ pub struct GenerateArgs {
     beat_sync_open_loop: bool,
     /// Beat sync: the matched beats given up for each frame of foot skating a retiming adds,
     /// in frames of the dance's own mean skating (0: match the most beats).
-    #[arg(long, value_name = "BEATS", default_value_t = BeatSync::default().skate_weight)]
+    #[arg(long, value_name = "BEATS", default_value_t = WHOLE_DANCE_SKATE_WEIGHT)]
     beat_sync_skate: f64,
 }
 

@@ -65,8 +65,15 @@ const RATE_SAMPLES: usize = 32;
 /// held-out songs and PFC by 0.04 (`examples/live_replay`), a poor trade.
 pub const DEFAULT_ACCENT: f64 = 0.0;
 
-/// [`BeatSync::skate_weight`]'s default.
+/// [`BeatSync::skate_weight`]'s default, which live mode uses: none. Live hops weighed at
+/// [`WHOLE_DANCE_SKATE_WEIGHT`] lost BAS (delay mode +0.066 → +0.048 at seed 0 on nine
+/// songs, `examples/live_replay`).
 pub const DEFAULT_SKATE_WEIGHT: f64 = 0.0;
+
+/// The skate weight `pamd generate` retimes a whole dance with. On the six held-out songs,
+/// seeds 0, 5 and 9, it moved PFC from 0.186 / 0.237 / 0.272 to 0.176 / 0.241 / 0.256 (the
+/// dancers': 0.228) at the same BAS (`tools/quality_sweep.sh`); higher weights cost BAS.
+pub const WHOLE_DANCE_SKATE_WEIGHT: f64 = 0.01;
 
 /// The most output frames of a segment at which its added skating is summed; a longer
 /// segment is sampled at a stride (its rate is near 1 there, so the sum is small).
@@ -282,6 +289,7 @@ impl BeatSync {
     /// The map for `frames` frames with kinematic beats `motion_beats` (speed-array indices,
     /// as [`kinematic_beats`] gives them) and `music_beats` (frame indices): the most music
     /// beats matched, ties broken by the least total shift. The first and last frames stay.
+    /// With no poses to weigh, [`Self::skate_weight`] is not used.
     pub fn map(&self, motion_beats: &[usize], music_beats: &[usize], frames: usize) -> TimeMap {
         let none = Skating::default();
         self.map_span(motion_beats, music_beats, &none, 0, frames, frames, false)

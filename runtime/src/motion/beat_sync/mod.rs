@@ -126,7 +126,7 @@ impl Segment {
 }
 
 /// A chain of knots from the start, as the matching weighs it.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default)]
 struct Chain {
     /// Beats matched less the skating added, at [`BeatSync::skate_weight`].
     score: f64,

@@ -8,8 +8,8 @@
 //!         [--aim-offline-beats] SONG...
 //!
 //! Columns: BAS − chance of the generated human dance (before retargeting), offline's PFC,
-//! the BAS ratio live ÷ offline, the beats beat sync met, and the live dance's BAS against
-//! the streamed beat column it was synced to. The model is `PAMD_MODEL` or the shipped one.
+//! the BAS ratio live ÷ offline, the live dance's PFC, the beats beat sync met, and the live
+//! dance's BAS against the streamed beat column it was synced to. The model is `PAMD_MODEL` or the shipped one.
 //! With several seeds (`--seeds 0,5,9`) a table per seed follows, then the 90% goal on the
 //! means over the seeds, beside how far offline moves from one seed to another.
 //! `--aim-offline-beats` syncs every live hop to the offline beat track instead of the beats
@@ -21,6 +21,7 @@
 
 use anyhow::Context;
 use pamd::beat::{Octave, TrackerConfig};
+use pamd::eval::pfc::pfc;
 use pamd::features::{BEAT, Extractor};
 use pamd::live::hop_maker::HopMaker;
 use pamd::live::replay::replay;
@@ -28,6 +29,7 @@ use pamd::live::{LiveConfig, LiveMode};
 use pamd::model::Threads;
 use pamd::motion::Pose;
 use pamd::motion::beat_sync::{BeatSync, Synced};
+use pamd::motion::fk::joint_positions;
 use pamd::sampler::live::ModelWindows;
 use std::path::{Path, PathBuf};
 
@@ -131,9 +133,9 @@ fn main() -> anyhow::Result<()> {
     for &seed in &seeds {
         println!("seed {seed}\n");
         println!(
-            "| song | offline BAS − chance | offline PFC | synced | lookahead BAS − chance | ratio | synced | aimed on beat | on streamed beats | delay BAS − chance | ratio | synced | aimed on beat | on streamed beats |"
+            "| song | offline BAS − chance | offline PFC | synced | lookahead BAS − chance | ratio | PFC | synced | aimed on beat | on streamed beats | delay BAS − chance | ratio | PFC | synced | aimed on beat | on streamed beats |"
         );
-        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
         let mut at_seed = Vec::new();
         for song in &music {
             let (row, scores) = song_row(&dir, &robot, song, seed, settings)?;
@@ -147,6 +149,7 @@ fn main() -> anyhow::Result<()> {
         print_spread(&music, &seeds, &scores);
     }
     print_aimed(&scores);
+    print_pfc(&scores);
     Ok(())
 }
 
@@ -171,6 +174,8 @@ struct Settings {
 struct Scores {
     /// BAS: offline, lookahead, delay.
     bas: [f64; 3],
+    /// PFC, the same order.
+    pfc: [f64; 3],
     /// Lookahead's and delay's aimed beats ([`pamd::live::replay::Replayed::aimed`]): how
     /// many lie within 3 frames of an offline beat, of how many.
     aimed: [(usize, usize); 2],
@@ -194,17 +199,19 @@ fn song_row(
 ) -> anyhow::Result<(String, Scores)> {
     let (off_dance, off_synced, off_pfc) = offline(dir, &song.samples, seed, settings.sync)?;
     let off = score(&off_dance, &song.beats);
+    let off_pfc = off_pfc.unwrap_or(f64::NAN);
     let mut scores = Scores {
         bas: [off.score, 0.0, 0.0],
+        pfc: [off_pfc, 0.0, 0.0],
         aimed: [(0, 0); 2],
     };
     let mut row = format!(
-        "| {} | {:.3} − {:.3} = {:+.3} | {:.2} | {}/{} |",
+        "| {} | {:.3} − {:.3} = {:+.3} | {:.3} | {}/{} |",
         song.name,
         off.score,
         off.chance,
         off.score - off.chance,
-        off_pfc.unwrap_or(f64::NAN),
+        off_pfc,
         off_synced.matched,
         off_synced.beats
     );
@@ -229,14 +236,18 @@ fn song_row(
         let s = score(&live.dance, &song.beats);
         let own = score(&live.dance, &live.beats);
         let aimed = (on_beat(&live.aimed, &song.beats), live.aimed.len());
+        let positions: Vec<_> = live.dance.iter().map(joint_positions).collect();
+        let live_pfc = pfc(&positions).unwrap_or(f64::NAN);
         scores.bas[m + 1] = s.score;
+        scores.pfc[m + 1] = live_pfc;
         scores.aimed[m] = aimed;
         row += &format!(
-            " {:.3} − {:.3} = {:+.3} | {:.0}% | {}/{} | {:.0}% | {:.3} − {:.3} |",
+            " {:.3} − {:.3} = {:+.3} | {:.0}% | {:.3} | {}/{} | {:.0}% | {:.3} − {:.3} |",
             s.score,
             s.chance,
             s.score - s.chance,
             100.0 * s.score / off.score,
+            live_pfc,
             live.synced.matched,
             live.synced.beats,
             100.0 * aimed.0 as f64 / aimed.1.max(1) as f64,
@@ -313,5 +324,19 @@ fn print_aimed(scores: &[Vec<Scores>]) {
         "Beats sync aimed at within 3 frames of an offline beat: lookahead {:.1}%, delay {:.1}%.",
         aimed(0),
         aimed(1)
+    );
+}
+
+/// PFC averaged over every song and seed, per run kind.
+fn print_pfc(scores: &[Vec<Scores>]) {
+    let mean = |k: usize| {
+        let all: Vec<f64> = scores.iter().flatten().map(|s| s.pfc[k]).collect();
+        all.iter().sum::<f64>() / all.len().max(1) as f64
+    };
+    println!(
+        "Mean PFC: offline {:.3}, lookahead {:.3}, delay {:.3}.",
+        mean(0),
+        mean(1),
+        mean(2)
     );
 }

@@ -201,8 +201,14 @@ fn bad_arguments_are_refused() {
         ),
         ("--guidance=NaN", "--guidance NaN"),
         ("--eta=1.5", "eta 1.5: expected a value from 0"),
-        ("--beat-sync-rate=0.5", "--beat-sync-rate 0.5: expected a rate"),
-        ("--beat-sync-skate=-1", "--beat-sync-skate -1: expected a weight"),
+        (
+            "--beat-sync-rate=0.5",
+            "--beat-sync-rate 0.5: expected a rate",
+        ),
+        (
+            "--beat-sync-skate=-1",
+            "--beat-sync-skate -1: expected a weight",
+        ),
     ] {
         let out = generate(&[
             dir.join("song.wav").to_str().unwrap(),

@@ -17,7 +17,8 @@
 //! beats cost, which live mode itself cannot know.
 //! `--octave kick` has the streaming tracker pick its tempo's octave by the kick band
 //! instead of the offline tempogram (`pamd::beat::Octave`); `--no-retrack` leaves the heard
-//! beats as the streaming tracker announced them (`pamd::beat::retrack`).
+//! beats as the streaming tracker announced them (`pamd::beat::retrack`). `--dump DIR` writes
+//! each run's human dance there (`SONG-seedN-{offline,lookahead,delay}.npz`) for `pamd eval`.
 
 use anyhow::Context;
 use pamd::beat::{Octave, TrackerConfig};
@@ -63,6 +64,7 @@ fn main() -> anyhow::Result<()> {
     let mut no_sync = false;
     let mut retrack = true;
     let mut aim_offline = false;
+    let mut dump = None;
     let mut tracker = TrackerConfig::default();
     let mut songs = Vec::new();
     let mut args = std::env::args().skip(1);
@@ -86,6 +88,7 @@ fn main() -> anyhow::Result<()> {
             "--no-beat-sync" => no_sync = true,
             "--no-retrack" => retrack = false,
             "--aim-offline-beats" => aim_offline = true,
+            "--dump" => dump = Some(PathBuf::from(args.next().context("--dump DIR")?)),
             "--beat-sync-open-loop" => sync.closed_loop = false,
             "--octave" => {
                 anyhow::ensure!(
@@ -105,7 +108,7 @@ fn main() -> anyhow::Result<()> {
     }
     anyhow::ensure!(
         !songs.is_empty(),
-        "usage: live_replay [--seconds S] [--seeds N[,N...]] [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-skate W] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] [--no-retrack] [--aim-offline-beats] SONG..."
+        "usage: live_replay [--seconds S] [--seeds N[,N...]] [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-skate W] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] [--no-retrack] [--aim-offline-beats] [--dump DIR] SONG..."
     );
     let dir = common::model_dir();
     let robot = pamd::robot::load("op3")?;
@@ -114,7 +117,11 @@ fn main() -> anyhow::Result<()> {
         tracker,
         retrack,
         aim_offline,
+        dump,
     };
+    if let Some(dir) = &settings.dump {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
     let mut music = Vec::new();
     for path in &songs {
         let samples = common::load_excerpt(path, seconds)?;
@@ -138,7 +145,7 @@ fn main() -> anyhow::Result<()> {
         println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
         let mut at_seed = Vec::new();
         for song in &music {
-            let (row, scores) = song_row(&dir, &robot, song, seed, settings)?;
+            let (row, scores) = song_row(&dir, &robot, song, seed, &settings)?;
             println!("{row}");
             at_seed.push(scores);
         }
@@ -162,12 +169,13 @@ struct Song {
 }
 
 /// How every run is made.
-#[derive(Clone, Copy)]
 struct Settings {
     sync: Option<BeatSync>,
     tracker: TrackerConfig,
     retrack: bool,
     aim_offline: bool,
+    /// Where each run's human dance is written as `SONG-seedN-MODE.npz`.
+    dump: Option<PathBuf>,
 }
 
 /// One song at one seed, against its offline beats.
@@ -195,10 +203,11 @@ fn song_row(
     robot: &pamd::robot::Robot,
     song: &Song,
     seed: u64,
-    settings: Settings,
+    settings: &Settings,
 ) -> anyhow::Result<(String, Scores)> {
     let (off_dance, off_synced, off_pfc) = offline(dir, &song.samples, seed, settings.sync)?;
     let off = score(&off_dance, &song.beats);
+    dump(settings, song, seed, "offline", &off_dance)?;
     let off_pfc = off_pfc.unwrap_or(f64::NAN);
     let mut scores = Scores {
         bas: [off.score, 0.0, 0.0],
@@ -234,6 +243,13 @@ fn song_row(
         let live = replay(&song.samples, &mut maker, config)
             .with_context(|| format!("replaying {}", song.path.display()))?;
         let s = score(&live.dance, &song.beats);
+        dump(
+            settings,
+            song,
+            seed,
+            &format!("{mode:?}").to_lowercase(),
+            &live.dance,
+        )?;
         let own = score(&live.dance, &live.beats);
         let aimed = (on_beat(&live.aimed, &song.beats), live.aimed.len());
         let positions: Vec<_> = live.dance.iter().map(joint_positions).collect();
@@ -256,6 +272,27 @@ fn song_row(
         );
     }
     Ok((row, scores))
+}
+
+/// Writes `dance` to the dump folder, if there is one.
+fn dump(
+    settings: &Settings,
+    song: &Song,
+    seed: u64,
+    run: &str,
+    dance: &[Pose],
+) -> anyhow::Result<()> {
+    let Some(dir) = &settings.dump else {
+        return Ok(());
+    };
+    let path = dir.join(format!("{}-seed{seed}-{run}.npz", song.name));
+    let motion = pamd::motion::Motion {
+        fps: pamd::motion::Fps::CONTRACT,
+        poses: dance.to_vec(),
+        contacts: None,
+        meta: Default::default(),
+    };
+    pamd::motion::io::save(&path, &motion).with_context(|| format!("writing {}", path.display()))
 }
 
 /// The live goal on the mean over seeds, beside how far offline itself moves between seeds:

@@ -9,7 +9,8 @@
 //!
 //! Columns: BAS − chance of the generated human dance (before retargeting), offline's PFC,
 //! the BAS ratio live ÷ offline, the live dance's PFC, the beats beat sync met, and the live
-//! dance's BAS against the streamed beat column it was synced to. The model is `PAMD_MODEL` or the shipped one.
+//! dance's BAS against the streamed beat column it was synced to. The model is `PAMD_MODEL`
+//! or the shipped one.
 //! With several seeds (`--seeds 0,5,9`) a table per seed follows, then the 90% goal on the
 //! means over the seeds, beside how far offline moves from one seed to another.
 //! `--aim-offline-beats` syncs every live hop to the offline beat track instead of the beats
@@ -44,17 +45,19 @@ fn offline(
     samples: &[f32],
     seed: u64,
     sync: Option<BeatSync>,
-) -> anyhow::Result<(Vec<Pose>, Synced, Option<f64>)> {
+) -> anyhow::Result<(Vec<Pose>, Synced)> {
     let offline = offline_dance(dir, samples.to_vec(), seed)?;
-    let beats = offline.beats;
     let (motion, synced) = match sync {
-        Some(sync) => sync.apply_motion(&offline.motion, &beats),
+        Some(sync) => sync.apply_motion(&offline.motion, &offline.beats),
         None => (offline.motion, Synced::default()),
     };
-    let pfc =
-        pamd::eval::dance::evaluate(&motion, Path::new("offline"), &beats, offline.frames, None)?
-            .pfc;
-    Ok((motion.poses, synced, pfc))
+    Ok((motion.poses, synced))
+}
+
+/// PFC of a human dance (NaN under three frames).
+fn dance_pfc(dance: &[Pose]) -> f64 {
+    let positions: Vec<_> = dance.iter().map(joint_positions).collect();
+    pfc(&positions).unwrap_or(f64::NAN)
 }
 
 fn main() -> anyhow::Result<()> {
@@ -205,10 +208,10 @@ fn song_row(
     seed: u64,
     settings: &Settings,
 ) -> anyhow::Result<(String, Scores)> {
-    let (off_dance, off_synced, off_pfc) = offline(dir, &song.samples, seed, settings.sync)?;
+    let (off_dance, off_synced) = offline(dir, &song.samples, seed, settings.sync)?;
     let off = score(&off_dance, &song.beats);
     dump(settings, song, seed, "offline", &off_dance)?;
-    let off_pfc = off_pfc.unwrap_or(f64::NAN);
+    let off_pfc = dance_pfc(&off_dance);
     let mut scores = Scores {
         bas: [off.score, 0.0, 0.0],
         pfc: [off_pfc, 0.0, 0.0],
@@ -252,8 +255,7 @@ fn song_row(
         )?;
         let own = score(&live.dance, &live.beats);
         let aimed = (on_beat(&live.aimed, &song.beats), live.aimed.len());
-        let positions: Vec<_> = live.dance.iter().map(joint_positions).collect();
-        let live_pfc = pfc(&positions).unwrap_or(f64::NAN);
+        let live_pfc = dance_pfc(&live.dance);
         scores.bas[m + 1] = s.score;
         scores.pfc[m + 1] = live_pfc;
         scores.aimed[m] = aimed;

@@ -5,7 +5,7 @@
 //!
 //!     cargo run --release -p pamd --example live_replay -- [--seconds S] [--seeds N[,N...]]
 //!         [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-skate W] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] [--no-retrack]
-//!         [--aim-offline-beats] SONG...
+//!         [--no-ease-seams] [--aim-offline-beats] SONG...
 //!
 //! Columns: BAS − chance of the generated human dance (before retargeting), offline's PFC,
 //! the BAS ratio live ÷ offline, the live dance's PFC, the beats beat sync met, and the live
@@ -18,7 +18,8 @@
 //! beats cost, which live mode itself cannot know.
 //! `--octave kick` has the streaming tracker pick its tempo's octave by the kick band
 //! instead of the offline tempogram (`pamd::beat::Octave`); `--no-retrack` leaves the heard
-//! beats as the streaming tracker announced them (`pamd::beat::retrack`). `--dump DIR` writes
+//! beats as the streaming tracker announced them (`pamd::beat::retrack`); `--no-ease-seams` plays
+//! each window's new frames as generated (`pamd::live::seam`). `--dump DIR` writes
 //! each run's human dance there (`SONG-seedN-{offline,lookahead,delay}.npz`) for `pamd eval`.
 
 use anyhow::Context;
@@ -66,6 +67,7 @@ fn main() -> anyhow::Result<()> {
     let mut sync = BeatSync::default();
     let mut no_sync = false;
     let mut retrack = true;
+    let mut ease_seams = true;
     let mut aim_offline = false;
     let mut dump = None;
     let mut tracker = TrackerConfig::default();
@@ -90,6 +92,7 @@ fn main() -> anyhow::Result<()> {
             }
             "--no-beat-sync" => no_sync = true,
             "--no-retrack" => retrack = false,
+            "--no-ease-seams" => ease_seams = false,
             "--aim-offline-beats" => aim_offline = true,
             "--dump" => dump = Some(PathBuf::from(args.next().context("--dump DIR")?)),
             "--beat-sync-open-loop" => sync.closed_loop = false,
@@ -111,7 +114,7 @@ fn main() -> anyhow::Result<()> {
     }
     anyhow::ensure!(
         !songs.is_empty(),
-        "usage: live_replay [--seconds S] [--seeds N[,N...]] [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-skate W] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] [--no-retrack] [--aim-offline-beats] [--dump DIR] SONG..."
+        "usage: live_replay [--seconds S] [--seeds N[,N...]] [--no-beat-sync] [--beat-sync-rate R] [--beat-sync-skate W] [--beat-sync-shift F] [--beat-sync-accent A] [--beat-sync-open-loop] [--octave kick] [--no-retrack] [--no-ease-seams] [--aim-offline-beats] [--dump DIR] SONG..."
     );
     let dir = common::model_dir();
     let robot = pamd::robot::load("op3")?;
@@ -119,6 +122,7 @@ fn main() -> anyhow::Result<()> {
         sync: (!no_sync).then_some(sync),
         tracker,
         retrack,
+        ease_seams,
         aim_offline,
         dump,
     };
@@ -176,6 +180,8 @@ struct Settings {
     sync: Option<BeatSync>,
     tracker: TrackerConfig,
     retrack: bool,
+    /// Ease each hop's seam ([`pamd::live::seam`]).
+    ease_seams: bool,
     aim_offline: bool,
     /// Where each run's human dance is written as `SONG-seedN-MODE.npz`.
     dump: Option<PathBuf>,
@@ -236,6 +242,7 @@ fn song_row(
             beat_sync: settings.sync,
             tracker: settings.tracker,
             retrack_beats: settings.retrack,
+            ease_seams: settings.ease_seams,
             ..LiveConfig::default()
         };
         let windows = ModelWindows::load(dir, Threads(1), seed)?;

@@ -11,6 +11,7 @@
 use super::generator::{GenerateError, WindowGenerator};
 use super::lookahead::window_features;
 use super::plausibility::{PlausibilityMonitor, WindowVerdict};
+use super::seam::ease_seam;
 use super::{Heard, LiveConfig};
 use crate::beat::Bpm;
 use crate::beat::retrack::retrack;
@@ -98,6 +99,8 @@ pub struct HopMaker {
     legs: LegMode,
     /// Re-track the heard beats with hindsight before each window ([`crate::beat::retrack`]).
     retrack: bool,
+    /// Ease the gap at each seam ([`super::seam`]).
+    ease_seams: bool,
     /// The next window's first frames, inpainted: the last frames played and the frames
     /// after the last one shown.
     keep: Vec<Pose>,
@@ -136,6 +139,7 @@ impl HopMaker {
             robot,
             legs: config.legs,
             retrack: config.retrack_beats,
+            ease_seams: config.ease_seams,
             keep: Vec::new(),
             humans: Vec::new(),
             aimed: Vec::new(),
@@ -217,14 +221,19 @@ impl HopMaker {
             }
             .into());
         }
-        window_poses[..self.keep.len()].copy_from_slice(&self.keep);
+        let known = self.keep.len();
+        if let (true, Some(played)) = (self.ease_seams, self.keep.last()) {
+            let own = window_poses[known - 1];
+            ease_seam(played, &own, &mut window_poses[known..]);
+        }
+        window_poses[..known].copy_from_slice(&self.keep);
         let played = schedule.played(k);
         let mut report = HopReport {
             start_frame: schedule.first_new_frame(k),
             ..HopReport::default()
         };
         if let Some(monitor) = &mut self.monitor {
-            report.verdict = monitor.check(&mut window_poses[self.keep.len()..])?;
+            report.verdict = monitor.check(&mut window_poses[known..])?;
         }
         let fresh = match &self.sync {
             Some(sync) => {

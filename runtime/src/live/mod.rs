@@ -14,6 +14,7 @@ pub mod lookahead;
 pub mod pipeline;
 pub mod plausibility;
 pub mod replay;
+pub mod seam;
 pub mod status;
 
 pub use generator::{GenerateError, WindowGenerator};

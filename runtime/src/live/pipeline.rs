@@ -55,6 +55,9 @@ pub struct LiveConfig {
     pub tracker: TrackerConfig,
     /// Re-track the heard beats with hindsight before each window ([`crate::beat::retrack`]).
     pub retrack_beats: bool,
+    /// Carry each new window's gap to the frames played into its first frames
+    /// ([`super::seam`]), so the dance does not jump at the hops.
+    pub ease_seams: bool,
 }
 
 impl LiveConfig {
@@ -78,6 +81,7 @@ impl Default for LiveConfig {
             beat_sync: Some(BeatSync::default()),
             tracker: TrackerConfig::default(),
             retrack_beats: true,
+            ease_seams: true,
         }
     }
 }

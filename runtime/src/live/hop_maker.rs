@@ -420,6 +420,67 @@ mod tests {
         );
     }
 
+    /// A window whose own version of the frames it was given stands 30 cm to the side and
+    /// 5 cm higher, its first joint turned 0.5 rad, and walks on from there at 1 cm a frame.
+    struct Disagreeing;
+
+    impl WindowGenerator for Disagreeing {
+        fn window_frames(&self) -> usize {
+            150
+        }
+
+        fn generate(
+            &mut self,
+            _features: &[FeatureRow],
+            keep: &[Pose],
+        ) -> Result<Vec<Pose>, GenerateError> {
+            let mut out: Vec<Pose> = keep
+                .iter()
+                .map(|p| {
+                    let mut own = *p;
+                    own.root += Vec3::new(0.0, 0.3, 0.05);
+                    own.rotations[1] = glam::Quat::from_rotation_x(0.5) * own.rotations[1];
+                    own
+                })
+                .collect();
+            let mut last = out.last().copied().unwrap_or_else(Pose::standing);
+            while out.len() < 150 {
+                last.root.x += 0.01;
+                out.push(last);
+            }
+            Ok(out)
+        }
+    }
+
+    #[test]
+    fn a_window_that_disagrees_with_the_frames_played_does_not_jump_at_the_seam() {
+        let rows = vec![[0.0f32; FEATURE_DIM]; 600];
+        for ease_seams in [true, false] {
+            let config = LiveConfig {
+                beat_sync: None,
+                retrack_beats: false,
+                ease_seams,
+                ..LiveConfig::default()
+            };
+            let robot = crate::robot::load("op3").expect("op3");
+            let mut maker = HopMaker::new(Box::new(Disagreeing), None, robot, &config);
+            let (mut poses, mut angles) = (Vec::new(), Vec::new());
+            for _ in 0..4 {
+                make(&mut maker, &rows, &mut poses, &mut angles);
+            }
+            let steps = poses.windows(2).map(|w| {
+                let turn = w[1].rotations[1].angle_between(w[0].rotations[1]);
+                ((w[1].root - w[0].root).length(), turn)
+            });
+            let (step, turn) = steps.fold((0.0f32, 0.0f32), |(a, b), (c, d)| (a.max(c), b.max(d)));
+            if ease_seams {
+                assert!(step < 0.02 && turn < 0.05, "step {step} m, turn {turn} rad");
+            } else {
+                assert!(step > 0.25 && turn > 0.45, "step {step} m, turn {turn} rad");
+            }
+        }
+    }
+
     #[test]
     fn aimed_hops_sync_to_the_given_beats_and_the_model_hears_its_own() {
         // The rows carry no beats: unaimed, beat sync has nothing to meet.

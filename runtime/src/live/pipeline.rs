@@ -329,6 +329,14 @@ impl Generation {
         let mut rows: Vec<FeatureRow> = Vec::new();
         let mut envelope: Vec<f32> = Vec::new();
         let mut ended: Option<Option<String>> = None;
+        // The first hop, held back until the second is made ([`holds_first_hop`]).
+        let mut first: Option<Hop> = None;
+        let send = |first: &mut Option<Hop>, message: HopMessage| {
+            first
+                .take()
+                .is_none_or(|hop| hops_tx.send(HopMessage::Hop(hop)).is_ok())
+                && hops_tx.send(message).is_ok()
+        };
         loop {
             let k = self.maker.next_hop();
             let first_new = self.maker.first_new_frame(k);
@@ -365,11 +373,11 @@ impl Generation {
                 }
             }
             if let Some(Some(why)) = &ended {
-                let _ = hops_tx.send(HopMessage::Done(Some(why.clone())));
+                send(&mut first, HopMessage::Done(Some(why.clone())));
                 return;
             }
             if ended.is_some() && rows.len() <= first_new {
-                let _ = hops_tx.send(HopMessage::Done(None));
+                send(&mut first, HopMessage::Done(None));
                 return;
             }
             let began = Instant::now();
@@ -382,7 +390,7 @@ impl Generation {
             let report = match self.maker.make(heard, &mut self.dance, &mut angles) {
                 Ok(r) => r,
                 Err(e) => {
-                    let _ = hops_tx.send(HopMessage::Done(Some(e.to_string())));
+                    send(&mut first, HopMessage::Done(Some(e.to_string())));
                     return;
                 }
             };
@@ -409,11 +417,27 @@ impl Generation {
                 start_frame: report.start_frame,
                 angles,
             };
-            if hops_tx.send(HopMessage::Hop(hop)).is_err() {
+            let next_due_s = self.maker.first_new_frame(k + 1) as f64 / FRAME_RATE + delay_s;
+            let now_s = self.started.elapsed().as_secs_f64();
+            if holds_first_hop(k, next_due_s - now_s, spent.as_secs_f64()) {
+                first = Some(hop);
+                continue;
+            }
+            if !send(&mut first, HopMessage::Hop(hop)) {
                 return;
             }
         }
     }
+}
+
+/// Whether the generation thread holds hop `k` back until the next one is made, the next
+/// being due `next_in_s` from now and the hop having taken `spent_s`. Lookahead's first
+/// window is ready only as the music reaches its last frames, so the second hop is due at
+/// once: sent as it came, the dance started and then stalled for that hop (13–15 ticks in
+/// the live bench). Held back, the dance starts that much later and plays on. Only the
+/// first hop can wait: its frames are not playing yet.
+fn holds_first_hop(k: usize, next_in_s: f64, spent_s: f64) -> bool {
+    k == 0 && next_in_s < 2.0 * spent_s
 }
 
 /// How long the generation thread waits for more rows before it starts a window, seconds,
@@ -435,5 +459,22 @@ pub(crate) fn window_wait(
             let start_s = due_s - config.lead_s;
             (now_s < start_s).then_some(start_s - now_s)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::holds_first_hop;
+
+    #[test]
+    fn only_a_first_hop_whose_successor_is_due_at_once_is_held_back() {
+        // Lookahead: the second hop is due 0.08 s after the first is made, in 0.2 s.
+        assert!(holds_first_hop(0, 0.08, 0.2));
+        // Already late, it is still held: the dance has not started.
+        assert!(holds_first_hop(0, -0.1, 0.2));
+        // Delay mode: seconds to spare.
+        assert!(!holds_first_hop(0, 3.1, 0.2));
+        // A later hop is sent however late the next: its frames are playing.
+        assert!(!holds_first_hop(1, 0.08, 0.2));
     }
 }

@@ -1,6 +1,7 @@
 //! One hop of live dance from the music heard so far: the window's features (heard, then
-//! predicted from the beat grid), the window with its overlap inpainted, the plausibility
-//! monitor, beat sync and retargeting. The generation thread runs it when a hop is due;
+//! predicted from the beat grid), the window with its overlap inpainted and its seam to the
+//! frames played eased ([`super::seam`]), the plausibility monitor, beat sync and
+//! retargeting. The generation thread runs it when a hop is due;
 //! [`super::replay`] runs it on a song without the clock.
 //!
 //! A window's last [`PREVIEW_FRAMES`] are not played with its hop: beat sync sees them, so
@@ -222,7 +223,9 @@ impl HopMaker {
             .into());
         }
         let known = self.keep.len();
-        if let (true, Some(played)) = (self.ease_seams, self.keep.last()) {
+        if self.ease_seams
+            && let Some(played) = self.keep.last()
+        {
             let own = window_poses[known - 1];
             ease_seam(played, &own, &mut window_poses[known..]);
         }

@@ -42,6 +42,12 @@ class Config:
     w_beat: float = 0.0
     # PMG: the denoiser attends to a standing-pose token beside the music and timestep tokens.
     pose_token: bool = True
+    # Inpainting-aware denoiser: a per-frame mask marks leading frames given clean (live mode's
+    # frames already played), so the model continues them instead of its own version of them.
+    # In training, `known_prob` of the windows get 1..`known_max` such frames.
+    known_frames: bool = False
+    known_prob: float = 0.5
+    known_max: int = 120
 
     def dict(self):
         return asdict(self)

@@ -44,9 +44,9 @@ class StepGraph(nn.Module):
         super().__init__()
         self.m = m
 
-    def forward(self, x_t, t, memory, standing, guidance):
+    def forward(self, x_t, t, memory, standing, guidance, known=None):
         x_t = keep_input(x_t, standing, self.m.denoiser)
-        return self.m.denoiser.guided_kv(x_t, t, memory, standing, guidance)
+        return self.m.denoiser.guided_kv(x_t, t, memory, standing, guidance, known)
 
 
 class CondStepGraph(nn.Module):
@@ -56,9 +56,9 @@ class CondStepGraph(nn.Module):
         super().__init__()
         self.m = m
 
-    def forward(self, x_t, t, memory, standing):
+    def forward(self, x_t, t, memory, standing, known=None):
         x_t = keep_input(x_t, standing, self.m.denoiser)
-        return self.m.denoiser.forward_kv(x_t, t, memory, standing)
+        return self.m.denoiser.forward_kv(x_t, t, memory, standing, known)
 
 
 class RefinerGraph(nn.Module):
@@ -105,6 +105,7 @@ def example_inputs(cfg, m, height, seed=0):
         "guidance": torch.tensor([cfg.guidance]),
         "x0": torch.rand(1, WINDOW, FRAME, generator=g) * 2 - 1,
         "quats": torch.nn.functional.normalize(torch.randn(8, NDF_JOINTS, 4, generator=g), dim=-1),
+        "known": (torch.arange(WINDOW) < WINDOW // 2).float()[None, :, None],
     }
 
 
@@ -130,12 +131,19 @@ GRAPHS = {
 }
 
 
+def graph_inputs(cfg, name: str, ins: list) -> list:
+    """A graph's inputs for `cfg`: the step graphs take the known-frame mask last when the
+    denoiser has one."""
+    return ins + ["known"] if cfg.known_frames and name.startswith("denoiser_step") else ins
+
+
 def export_all(cfg, m, state, out: Path):
     out.mkdir(parents=True, exist_ok=True)
     ex = example_inputs(cfg, m, state["height"])
     Attention.export_form = True
     try:
         for name, (cls, ins, outs, dyn) in GRAPHS.items():
+            ins = graph_inputs(cfg, name, ins)
             g = cls(m).eval()
             torch.onnx.export(g, tuple(ex[i] for i in ins), str(out / f"{name}.onnx"), input_names=ins,
                               output_names=outs, opset_version=OPSET, dynamic_axes=dyn,
@@ -162,6 +170,10 @@ def arr(v):
 def write_manifest(cfg, state, out: Path):
     d = cfg.d_model
     mw = memory_width(cfg)
+    known = ""
+    if cfg.known_frames:
+        known = (f'  {{ name = "known", shape = [1, {WINDOW}, 1], note = "1 where x_t holds a frame '
+                 f'given clean (inpainting), else 0" }},\n')
     feat_layout = "\n".join(f'  {{ name = "{n}", width = {w} }},' for n, w in FEATURE_LAYOUT)
     text = f'''# PAMD model manifest: what the runtime needs to run the ONNX graphs in this folder.
 # Shapes: fixed integers, or a name for a dynamic axis. Tensors are float32.
@@ -242,7 +254,7 @@ inputs = [
   {{ name = "memory", shape = [1, {WINDOW}, {mw}], note = "music_encoder output" }},
   {{ name = "standing", shape = [1, {FRAME}], note = "normalised standing pose (PMG)" }},
   {{ name = "guidance", shape = [1], note = "classifier-free guidance weight w" }},
-]
+{known}]
 outputs = [ {{ name = "x0", shape = [1, {WINDOW}, {FRAME}], note = "normalised, unclamped" }} ]
 
 [graphs.denoiser_step_cond]
@@ -255,7 +267,7 @@ inputs = [
   {{ name = "t", shape = [1], note = "timestep in [0, T), as float32" }},
   {{ name = "memory", shape = [1, {WINDOW}, {mw}], note = "music_encoder output" }},
   {{ name = "standing", shape = [1, {FRAME}], note = "normalised standing pose (PMG)" }},
-]
+{known}]
 outputs = [ {{ name = "x0", shape = [1, {WINDOW}, {FRAME}], note = "normalised, unclamped" }} ]
 
 [graphs.refiner]

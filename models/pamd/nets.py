@@ -131,7 +131,9 @@ class Denoiser(nn.Module):
     """x_t (B,150,151), t (B,), memory (B,150,d), standing pose (B,151) -> x0 (B,150,151).
 
     Conditioning tokens: the music memory, two timestep tokens and one standing-pose token
-    (PMG). With `drop` set the music memory is replaced by a learned null memory.
+    (PMG). With `drop` set the music memory is replaced by a learned null memory. With
+    `known_frames`, `known` (B,150,1) marks the frames of x given clean, not noisy: a learned
+    embedding (zero at first, so a model fine-tuned into it starts as it was) is added to them.
     """
 
     def __init__(self, cfg):
@@ -148,12 +150,13 @@ class Denoiser(nn.Module):
         self.blocks = nn.ModuleList(Block(d, cfg.heads, cfg.ff, film=True) for _ in range(cfg.layers))
         self.norm = nn.LayerNorm(d)
         self.out = nn.Linear(d, FRAME)
+        self.known = nn.Parameter(torch.zeros(d)) if cfg.known_frames else None
 
-    def forward(self, x, t, memory, standing, drop=None):
+    def forward(self, x, t, memory, standing, drop=None, known=None):
         if drop is not None:
             keep = (~drop).float()[:, None, None]
             memory = memory * keep + self.null_memory * (1 - keep)
-        return self.forward_kv(x, t, self.memory_kv(memory), standing)
+        return self.forward_kv(x, t, self.memory_kv(memory), standing, known)
 
     def memory_kv(self, memory):
         """Every block's cross-attention keys and values of the music tokens, (B, 150, 2 L d):
@@ -161,7 +164,7 @@ class Denoiser(nn.Module):
         (in the music encoder graph) instead of at every denoising step."""
         return torch.cat([p(memory) for blk in self.blocks for p in (blk.ca.k, blk.ca.v)], dim=-1)
 
-    def forward_kv(self, x, t, memory_kv, standing):
+    def forward_kv(self, x, t, memory_kv, standing, known=None):
         """The denoiser over the music tokens' keys and values (`memory_kv`); the timestep and
         standing-pose tokens are projected here and attended after them."""
         b = x.shape[0]
@@ -170,24 +173,27 @@ class Denoiser(nn.Module):
         if self.pose_token:
             extra = torch.cat([extra, self.stand(standing)[:, None]], dim=1)
         h = self.inp(x) + self.pe
+        if self.known is not None and known is not None:
+            h = h + known * self.known
         for i, blk in enumerate(self.blocks):
             k, v = memory_kv[..., 2 * i * self.d:(2 * i + 1) * self.d], memory_kv[..., (2 * i + 1) * self.d:(2 * i + 2) * self.d]
             kv = (torch.cat([k, blk.ca.k(extra)], dim=1), torch.cat([v, blk.ca.v(extra)], dim=1))
             h = blk(h, kv, temb)
         return self.out(self.norm(h))
 
-    def guided_kv(self, x, t, memory_kv, standing, w):
+    def guided_kv(self, x, t, memory_kv, standing, w, known=None):
         """Guidance over `memory_kv`; the null memory's keys and values are constants of the graph."""
         b = x.shape[0]
         null = self.memory_kv(self.null_memory).expand(b, -1, -1)
         out = self.forward_kv(torch.cat([x, x]), torch.cat([t, t]), torch.cat([memory_kv, null]),
-                              torch.cat([standing, standing]))
+                              torch.cat([standing, standing]),
+                              None if known is None else torch.cat([known, known]))
         cond, unc = out[:b], out[b:]
         return unc + w.reshape(-1, 1, 1) * (cond - unc)
 
-    def guided(self, x, t, memory, standing, w):
+    def guided(self, x, t, memory, standing, w, known=None):
         """Classifier-free guidance over a batch of two: uncond + w (cond - uncond)."""
-        return self.guided_kv(x, t, self.memory_kv(memory), standing, w)
+        return self.guided_kv(x, t, self.memory_kv(memory), standing, w, known)
 
 
 class Normaliser(nn.Module):

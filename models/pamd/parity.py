@@ -16,7 +16,7 @@ import torch
 from . import data
 from .configs import CONFIGS
 from .diffusion import alphas_cumprod, ddim_timesteps, ddim_update
-from .export import GRAPHS, example_inputs, load
+from .export import GRAPHS, example_inputs, graph_inputs, load
 from .train import CKPT
 
 REFERENCE_STEPS = 4
@@ -92,10 +92,12 @@ standing, guidance) = `step_x0` (unclamped); at weight `guidance_guided` (2) = `
 """)
     # The same run through onnxruntime, to report end-to-end drift.
     mem = sessions["music_encoder"].run(None, {"features": feats})[0]
+    # A fresh window: no frame is known.
+    known = {"known": np.zeros((1, 150, 1), np.float32)} if cfg.known_frames else {}
     x = noise
     for i, t in enumerate(ts):
         x0 = sessions["denoiser_step"].run(None, {"x_t": x, "t": np.array([float(t)], np.float32), "memory": mem,
-                                                  "standing": standing, "guidance": w})[0]
+                                                  "standing": standing, "guidance": w, **known})[0]
         x0 = np.clip(x0, -1, 1)
         x = ddim_update(x, x0, t, ts[i + 1] if i + 1 < len(ts) else -1, ac).astype(np.float32)
     r = sessions["refiner"].run(None, {"x0": x})[0]
@@ -122,6 +124,7 @@ def main():
     sessions = {}
     worst = 0.0
     for name, (cls, ins, outs, _) in GRAPHS.items():
+        ins = graph_inputs(cfg, name, ins)
         s = session(d / f"{name}.onnx")
         sessions[name] = s
         feed = {i: ex[i].numpy() for i in ins}

@@ -27,6 +27,9 @@ from .nets import Denoiser, MusicEncoder, Normaliser, PoseNDF, Refiner, frame_qu
 from .skeleton import FEET, frame_positions
 
 CKPT = data.CACHE / "ckpt"
+# Parameters a config field adds, which a checkpoint from before it lacks (zero-initialised, so
+# the model starts as the checkpoint was).
+NEW_PARAMETERS = {"denoiser.known"}
 RX90 = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], dtype=np.float32)  # y-up to z-up
 
 
@@ -143,11 +146,13 @@ class Objective(torch.nn.Module):
         self.m, self.cfg = m, cfg
         self.register_buffer("ac", ac, persistent=False)
 
-    def forward(self, x0, f, standing, t, noise, drop):
+    def forward(self, x0, f, standing, t, noise, drop, known=None):
         m, cfg = self.m, self.cfg
         xt = q_sample(x0, t, noise, self.ac)
+        if known is not None:
+            xt = torch.where(known > 0, x0, xt)
         mem = m.music(m.norm_features(f))
-        pred = m.denoiser(xt, t.float(), mem, standing, drop)
+        pred = m.denoiser(xt, t.float(), mem, standing, drop, known)
         out = {}
         out["recon"] = F.mse_loss(pred, x0)
         out["vel"] = F.mse_loss(pred[:, 1:] - pred[:, :-1], x0[:, 1:] - x0[:, :-1])
@@ -183,11 +188,17 @@ class Objective(torch.nn.Module):
 
 
 def draw(cfg, b, shape, gen, dev):
-    """Timesteps, noise and condition-dropout mask for a batch, drawn on the CPU generator."""
+    """Timesteps, noise, condition-dropout mask and (with `known_frames`) the known-frame mask
+    for a batch, drawn on the CPU generator."""
     t = torch.randint(0, cfg.T, (b,), generator=gen)
     noise = torch.randn(shape, generator=gen)
     drop = torch.rand(b, generator=gen) < cfg.cond_dropout
-    return t.to(dev), noise.to(dev), drop.to(dev)
+    known = None
+    if cfg.known_frames:
+        n = torch.randint(1, cfg.known_max + 1, (b, 1), generator=gen)
+        n = n * (torch.rand(b, 1, generator=gen) < cfg.known_prob)
+        known = (torch.arange(shape[1])[None] < n).float()[..., None].to(dev)
+    return t.to(dev), noise.to(dev), drop.to(dev), known
 
 
 def save(path, m, opt, state, cfg, ema=None):
@@ -204,7 +215,8 @@ class Ema:
     def __init__(self, module: torch.nn.Module, decay: float, state=None):
         self.decay = decay
         self.trained = {n for n, p in module.named_parameters() if p.requires_grad}
-        self.avg = state if state is not None else {k: v.detach().clone() for k, v in module.state_dict().items()}
+        own = {k: v.detach().clone() for k, v in module.state_dict().items()}
+        self.avg = own if state is None else {**own, **state}
 
     @torch.no_grad()
     def update(self, module: torch.nn.Module):
@@ -287,7 +299,12 @@ def main():
     params = [p for n, p in m.named_parameters() if not n.startswith("ndf.")]
     opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=0.0)
     if ck is not None:
-        m.load_state_dict(ck["models"])
+        missing, unexpected = m.load_state_dict(ck["models"], strict=False)
+        if unexpected or any(k not in NEW_PARAMETERS for k in missing):
+            raise SystemExit(f"{start}: does not fit the {cfg.name} config "
+                             f"(missing {missing}, unexpected {unexpected})")
+        if missing:
+            print(f"new parameters, at their initial values: {', '.join(missing)}")
         state = ck["state"]
         if ck["opt"] is not None:
             (ndf_opt if state["phase"] == "ndf" else opt).load_state_dict(ck["opt"])

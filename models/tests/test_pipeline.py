@@ -101,6 +101,51 @@ def test_tiny_trains_exports_and_matches_onnx(tmp_path):
     assert "max abs diff" in r.stdout
 
 
+def test_a_recovered_checkpoint_re_exports_the_same_graphs_and_fine_tunes_to_known_frames(tmp_path):
+    cache = tmp_path / "cache"
+    synthetic_dataset(cache)
+    env = dict(os.environ, PAMD_MODELS_CACHE=str(cache))
+    py = sys.executable
+    subprocess.run([py, "-m", "pamd.train", "--config", "tiny"], cwd=HERE, env=env, check=True)
+    first, again = tmp_path / "first", tmp_path / "again"
+    subprocess.run([py, "-m", "pamd.export", "--config", "tiny", "--out", str(first)], cwd=HERE, env=env,
+                   check=True)
+    rec = tmp_path / "recovered.pt"
+    subprocess.run([py, "-m", "pamd.recover", "--config", "tiny", "--model", str(first), "--out", str(rec)],
+                   cwd=HERE, env=env, check=True)
+    subprocess.run([py, "-m", "pamd.export", "--config", "tiny", "--ckpt", str(rec), "--out", str(again)],
+                   cwd=HERE, env=env, check=True)
+    import onnxruntime as ort
+    from pamd.configs import CONFIGS
+    from pamd.export import example_inputs, load
+    m, st, cfg = load(CONFIGS["tiny"], rec)
+    ex = {k: v.numpy() for k, v in example_inputs(cfg, m, st["height"]).items()}
+    for name in ["music_encoder", "denoiser_step", "denoiser_step_cond", "refiner", "pose_prior"]:
+        runs = []
+        for folder in [first, again]:
+            g = ort.InferenceSession(str(folder / f"{name}.onnx"))
+            runs.append(g.run(None, {i.name: ex[i.name] for i in g.get_inputs()})[0])
+        assert np.array_equal(runs[0], runs[1]), name
+    assert (first / "manifest.toml").read_text() == (again / "manifest.toml").read_text()
+    # Fine-tuned into the inpainting-aware denoiser: the step graphs take the known-frame mask,
+    # the manifest lists it, and it changes the prediction.
+    ft, ft_out = tmp_path / "known", tmp_path / "known_export"
+    subprocess.run([py, "-m", "pamd.train", "--config", "tiny", "--init", str(rec), "--ckpt-dir", str(ft),
+                    "--set", "known_frames=true", "--max-steps", "8"], cwd=HERE, env=env, check=True)
+    subprocess.run([py, "-m", "pamd.export", "--config", "tiny", "--ckpt", str(ft / "tiny.pt"), "--out",
+                    str(ft_out)], cwd=HERE, env=env, check=True)
+    manifest = (ft_out / "manifest.toml").read_text()
+    assert manifest.count('name = "known"') == 2
+    for name in ["denoiser_step", "denoiser_step_cond"]:
+        g = ort.InferenceSession(str(ft_out / f"{name}.onnx"))
+        assert [i.name for i in g.get_inputs()][-1] == "known"
+        feed = {i.name: ex[i.name] for i in g.get_inputs()}
+        none_known = dict(feed, known=np.zeros_like(feed["known"]))
+        assert not np.array_equal(g.run(None, feed)[0], g.run(None, none_known)[0]), name
+    subprocess.run([py, "-m", "pamd.parity", "--config", "tiny", "--dir", str(ft_out), "--ckpt",
+                    str(ft / "tiny.pt"), "--max", "1e-4"], cwd=HERE, env=env, check=True)
+
+
 def test_root_acceleration_is_the_second_difference_in_metres_per_second_squared():
     from pamd.train import root_acceleration
     import torch

@@ -32,14 +32,33 @@ def ddim_update(x_t, x0, t: int, t_prev: int, ac: np.ndarray):
 
 
 @torch.no_grad()
-def sample(denoiser, refiner, memory, standing, noise, steps: int, w: float, ac: np.ndarray):
-    """Full window: DDIM with guidance from `noise`, x0 clamped to [-1, 1], then MRFC."""
+def sample(denoiser, refiner, memory, standing, noise, steps: int, w: float, ac: np.ndarray,
+           known=None, mask=None):
+    """Full window: DDIM with guidance from `noise`, x0 clamped to [-1, 1], then MRFC.
+
+    Inpainting, as the runtime's live windows: where `mask` (B,150,1) is 1, `x` is replaced by
+    `known` at every step, given clean with the mask to a denoiser that takes one
+    (`known_frames`), else noised to the step's level."""
     ts = ddim_timesteps(len(ac), steps)
     x = noise
     wt = torch.full((x.shape[0],), w)
+    clean = mask is not None and denoiser.known is not None
+    gen = torch.Generator().manual_seed(0x1a2b3c4d)
+
+    def constrain(x, level):
+        if mask is None:
+            return x
+        a = float(ac[level]) if level >= 0 else 1.0
+        given = known if clean else math.sqrt(a) * known + math.sqrt(1 - a) * torch.randn(known.shape, generator=gen)
+        return torch.where(mask > 0, given, x)
+
+    if clean:
+        x = constrain(x, -1)
     for i, t in enumerate(ts):
         tt = torch.full((x.shape[0],), float(t))
-        x0 = denoiser.guided(x, tt, memory, standing, wt).clamp(-1, 1)
+        x0 = denoiser.guided(x, tt, memory, standing, wt, mask if clean else None).clamp(-1, 1)
         t_prev = ts[i + 1] if i + 1 < len(ts) else -1
         x = ddim_update(x, x0, t, t_prev, ac)
+        if t_prev >= 0:
+            x = constrain(x, t_prev)
     return refiner(x) if refiner is not None else x

@@ -1,6 +1,7 @@
 """Held-out quality: beat alignment (with its chance level), PFC, diversity; generated vs truth.
 
     python -m pamd.evaluate --config small [--steps 20] [--windows 48] [--truth-only]
+    python -m pamd.evaluate --config small --seams [--ckpt CKPT]   # live mode's inpainting gap
 
 BAS as Bailando/PAMD compute it: kinematic beats are local minima of the (Gaussian, sigma 5
 frames) smoothed mean joint speed; for each music beat (the beat one-hot of `pamd features`),
@@ -13,6 +14,7 @@ and frames).
 
 import argparse
 import json
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -22,7 +24,8 @@ from .configs import CONFIGS
 from .diffusion import alphas_cumprod, sample
 from .export import load
 from .skeleton import frame_positions
-from .train import CKPT, standing_frames
+from .nets import frame_quats
+from .train import CKPT, quat_dist, standing_frames
 
 
 def gaussian_smooth(x, sigma):
@@ -79,9 +82,41 @@ def scores(motions, beats, names):
             "pfc": float(np.mean([pfc(p) for p in pos])), "diversity": diversity(pos)}
 
 
+def seam_gaps(m, state, d, steps, w, ac, known_frames=75):
+    """Live mode's seam: each held-out window's first `known_frames` frames given (the truth),
+    the rest inpainted. The gap is between the last given frame and the model's own version
+    of it, which the new frames continue: root x, y in cm, and the mean joint rotation angle
+    (degrees). The step is from that frame to the first new one, against the truth's step."""
+    g = torch.Generator().manual_seed(0)
+    k = known_frames
+    mask = (torch.arange(150) < k).float()[None, :, None]
+    gaps_cm, gaps_deg, steps_cm, truth_cm = [], [], [], []
+    with torch.no_grad():
+        for i in range(len(d["test_x"])):
+            gt = d["test_x"][i:i + 1]
+            mem = m.music(m.norm_features(torch.from_numpy(d["test_f"][i:i + 1])))
+            st = m.normaliser.norm(torch.from_numpy(standing_frames(gt[:, 0], state["height"])))
+            known = m.normaliser.norm(torch.from_numpy(gt)).clamp(-1, 1)
+            x = sample(m.denoiser, None, mem, st, torch.randn((1, 150, 151), generator=g), steps, w, ac,
+                       known, mask)
+            own = m.normaliser.denorm(x)[0].numpy()
+            gaps_cm.append(100 * np.linalg.norm(own[k - 1, 4:6] - gt[0, k - 1, 4:6]))
+            q_own = frame_quats(torch.from_numpy(own[k - 1:k]))
+            q_gt = frame_quats(torch.from_numpy(gt[0, k - 1:k]))
+            gaps_deg.append(float(np.degrees(quat_dist(q_own, q_gt)).mean()))
+            steps_cm.append(100 * np.linalg.norm(own[k, 4:6] - gt[0, k - 1, 4:6]))
+            truth_cm.append(100 * np.linalg.norm(gt[0, k, 4:6] - gt[0, k - 1, 4:6]))
+    pct = lambda v: {"mean": float(np.mean(v)), "p90": float(np.percentile(v, 90)), "max": float(np.max(v))}
+    return {"windows": len(gaps_cm), "known_frames": k, "gap_root_cm": pct(gaps_cm),
+            "gap_joints_deg": pct(gaps_deg), "seam_step_root_cm": pct(steps_cm),
+            "truth_step_root_cm": pct(truth_cm)}
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--config", default="small")
+    ap.add_argument("--ckpt", type=Path, default=None)
+    ap.add_argument("--seams", action="store_true", help="live mode's inpainting gap (seam_gaps)")
     ap.add_argument("--steps", type=int, default=None)
     ap.add_argument("--guidance", type=float, default=None)
     ap.add_argument("--windows", type=int, default=48)
@@ -89,15 +124,18 @@ def main():
     a = ap.parse_args()
     cfg = CONFIGS[a.config]
     torch.set_num_threads(1)
-    ckpt = CKPT / f"{cfg.name}_best.pt"
+    ckpt = a.ckpt or CKPT / f"{cfg.name}_best.pt"
     m, state, cfg = load(cfg, ckpt if ckpt.exists() else CKPT / f"{cfg.name}.pt")
     d = data.load_arrays()
+    ac = alphas_cumprod(cfg.T)
+    steps, w = a.steps or cfg.default_steps, a.guidance if a.guidance is not None else cfg.guidance
+    if a.seams:
+        print(json.dumps({"checkpoint_step": state["step"], **seam_gaps(m, state, d, steps, w, ac)}, indent=1))
+        return
     rng = np.random.default_rng(0)
     idx = np.sort(rng.choice(len(d["test_x"]), min(a.windows, len(d["test_x"])), replace=False))
     gt, feats, names = d["test_x"][idx], d["test_f"][idx], d["test_names"][idx]
     beats = [np.nonzero(f[:, 34] > 0.5)[0] for f in feats]
-    ac = alphas_cumprod(cfg.T)
-    steps, w = a.steps or cfg.default_steps, a.guidance if a.guidance is not None else cfg.guidance
     g = torch.Generator().manual_seed(0)
     gen, gen_ref = [], []
     if a.truth_only:

@@ -48,6 +48,9 @@ class Config:
     known_frames: bool = False
     known_prob: float = 0.5
     known_max: int = 120
+    # Weight of `known` in train.py: given frames against the model's version of them,
+    # normalised units plus the root in m².
+    w_known: float = 10.0
 
     def dict(self):
         return asdict(self)

@@ -133,7 +133,8 @@ class Denoiser(nn.Module):
     Conditioning tokens: the music memory, two timestep tokens and one standing-pose token
     (PMG). With `drop` set the music memory is replaced by a learned null memory. With
     `known_frames`, `known` (B,150,1) marks the frames of x given clean, not noisy: a learned
-    embedding (zero at first, so a model fine-tuned into it starts as it was) is added to them.
+    embedding, drawn at the scale of the positional code so the mark is seen from the first
+    step, is added to them (a window with no known frame runs as without it).
     """
 
     def __init__(self, cfg):
@@ -150,7 +151,7 @@ class Denoiser(nn.Module):
         self.blocks = nn.ModuleList(Block(d, cfg.heads, cfg.ff, film=True) for _ in range(cfg.layers))
         self.norm = nn.LayerNorm(d)
         self.out = nn.Linear(d, FRAME)
-        self.known = nn.Parameter(torch.zeros(d)) if cfg.known_frames else None
+        self.known = nn.Parameter(torch.randn(d) * 0.5) if cfg.known_frames else None
 
     def forward(self, x, t, memory, standing, drop=None, known=None):
         if drop is not None:

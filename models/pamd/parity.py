@@ -15,7 +15,7 @@ import torch
 
 from . import data
 from .configs import CONFIGS
-from .diffusion import alphas_cumprod, ddim_timesteps, ddim_update
+from .diffusion import alphas_cumprod, ddim_timesteps, ddim_update, sample
 from .export import GRAPHS, example_inputs, graph_inputs, load
 from .train import CKPT
 
@@ -35,6 +35,11 @@ def mean_ms(fn, reps: int) -> float:
     for _ in range(reps):
         fn()
     return (time.perf_counter() - t0) / reps * 1000
+
+
+INPAINTED_README = """ Inpainting (the step graphs take `known`):
+the same run from `noise` with the first 75 frames given clean as `inpaint_known` (1,75,151:
+`sampled`'s last 75 frames) and marked known at every step, then refined, gives `inpainted`."""
 
 
 def reference(cfg, m, sessions, out: Path, height):
@@ -72,11 +77,22 @@ def reference(cfg, m, sessions, out: Path, height):
             x = ddim_update(x, x0, t, ts[i + 1] if i + 1 < len(ts) else -1, ac)
         sampled = x.numpy()
         refined = m.refiner(x).numpy()
+        inpainted = {}
+        if cfg.known_frames:
+            # Live mode's window: the first half given (the fresh run's second half, as the
+            # frames played), the rest generated from the same noise.
+            known = torch.zeros(1, 150, 151)
+            known[:, :75] = x[:, 75:]
+            mask = (torch.arange(150) < 75).float()[None, :, None]
+            y = sample(m.denoiser, m.refiner, tokens, torch.from_numpy(standing), torch.from_numpy(noise),
+                       REFERENCE_STEPS, float(w[0]), ac, known, mask)
+            inpainted = {"inpaint_known": known[:, :75].numpy(), "inpainted": y.numpy()}
     files = {"features": feats, "memory": memory, "standing": standing, "noise": noise,
              "guidance": w, "step_t": np.array([float(ts[0])], dtype=np.float32), "step_x0": step_x0,
              "guidance_guided": w_guided, "step_x0_guided": step_x0_guided,
              "timesteps": np.array(ts, dtype=np.float32), "sampled": sampled, "refined": refined,
-             "prior_quats": ex["quats"].numpy(), "prior_distance": m.ndf(ex["quats"]).detach().numpy()}
+             "prior_quats": ex["quats"].numpy(), "prior_distance": m.ndf(ex["quats"]).detach().numpy(),
+             **inpainted}
     for k, v in files.items():
         np.save(out / f"{k}.npy", v.astype(np.float32))
     (out / "README.md").write_text(f"""# Parity reference (PyTorch, float32)
@@ -88,7 +104,7 @@ cache has it), `standing` (1,151, normalised), `noise` (x_T, 1,150,151, numpy se
 standing, guidance) = `step_x0` (unclamped); at weight `guidance_guided` (2) = `step_x0_guided`
 (at weight 1 the runtime runs denoiser_step_cond, the conditioned pass alone). Full run: DDIM with {REFERENCE_STEPS} steps at `timesteps` (see manifest [schedule]) from
 `noise` gives `sampled`; refiner(sampled) = `refined`. Pose prior: pose_prior(`prior_quats`) =
-`prior_distance`. `memory` = music_encoder(`features`).
+`prior_distance`. `memory` = music_encoder(`features`).{INPAINTED_README if cfg.known_frames else ""}
 """)
     # The same run through onnxruntime, to report end-to-end drift.
     mem = sessions["music_encoder"].run(None, {"features": feats})[0]

@@ -27,8 +27,8 @@ from .nets import Denoiser, MusicEncoder, Normaliser, PoseNDF, Refiner, frame_qu
 from .skeleton import FEET, frame_positions
 
 CKPT = data.CACHE / "ckpt"
-# Parameters a config field adds, which a checkpoint from before it lacks (zero-initialised, so
-# the model starts as the checkpoint was).
+# Parameters a config field adds, which a checkpoint from before it lacks; they start at their
+# initial values, and the model runs as the checkpoint did wherever they are unused.
 NEW_PARAMETERS = {"denoiser.known"}
 RX90 = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], dtype=np.float32)  # y-up to z-up
 
@@ -168,6 +168,16 @@ class Objective(torch.nn.Module):
         # is left out: held to the truth the same way, the pelvis's bounce shrank (model card).
         out["root_acc"] = F.mse_loss(root_acceleration(pm)[..., :2], root_acceleration(gm)[..., :2])
         out["beat"] = beat_dip(pj, (f[..., BEAT_COLUMN] > 0.5).to(pj.dtype))
+        # Frames given clean are to come back as given: the terms above weigh the root's ground
+        # position little (its min-max span is 7 m), so the model's own version of a given
+        # stretch drifted by decimetres from it, and its new frames continued that version.
+        if known is not None:
+            given = known.expand_as(pred)
+            n = given.sum().clamp(min=1.0)
+            root = (pm[..., 4:7] - gm[..., 4:7]).pow(2) * known
+            out["known"] = ((pred - x0).pow(2) * given).sum() / n + root.sum() / (n / pred.shape[-1] * 3)
+        else:
+            out["known"] = torch.zeros((), device=pred.device)
         static = (pm[:, :-1, :4] > 0.95).float()[..., None]
         out["foot"] = (pv[:, :, FEET] * static).pow(2).mean()
         q = frame_quats(pm[:, ::5])
@@ -183,7 +193,7 @@ class Objective(torch.nn.Module):
         total = (cfg.w_recon * out["recon"] + cfg.w_vel * out["vel"] + cfg.w_fk * out["fk"]
                  + cfg.w_foot * out["foot"] + cfg.w_ndf * out["ndf"] + cfg.w_refine * out["refine"]
                  + cfg.w_root_acc * out["root_acc"] + cfg.w_fk_vel * out["fk_vel"]
-                 + cfg.w_beat * out["beat"])
+                 + cfg.w_beat * out["beat"] + cfg.w_known * out["known"])
         return total, out
 
 

@@ -143,7 +143,10 @@ def test_a_recovered_checkpoint_re_exports_the_same_graphs_and_fine_tunes_to_kno
         none_known = dict(feed, known=np.zeros_like(feed["known"]))
         assert not np.array_equal(g.run(None, feed)[0], g.run(None, none_known)[0]), name
     subprocess.run([py, "-m", "pamd.parity", "--config", "tiny", "--dir", str(ft_out), "--ckpt",
-                    str(ft / "tiny.pt"), "--max", "1e-4"], cwd=HERE, env=env, check=True)
+                    str(ft / "tiny.pt"), "--max", "1e-4", "--reference"], cwd=HERE, env=env, check=True)
+    # The reference has live mode's inpainted window for the runtime's parity test.
+    given = np.load(ft_out / "reference" / "inpaint_known.npy")
+    assert given.shape == (1, 75, 151) and np.load(ft_out / "reference" / "inpainted.npy").shape == (1, 150, 151)
 
 
 def test_root_acceleration_is_the_second_difference_in_metres_per_second_squared():

@@ -28,6 +28,7 @@ use pamd::eval::pfc::pfc;
 use pamd::features::{BEAT, Extractor};
 use pamd::live::hop_maker::HopMaker;
 use pamd::live::replay::replay;
+use pamd::live::seam::SeamGap;
 use pamd::live::{LiveConfig, LiveMode};
 use pamd::model::Threads;
 use pamd::motion::Pose;
@@ -164,6 +165,7 @@ fn main() -> anyhow::Result<()> {
     }
     print_aimed(&scores);
     print_pfc(&scores);
+    print_seams(&scores);
     Ok(())
 }
 
@@ -196,6 +198,8 @@ struct Scores {
     /// Lookahead's and delay's aimed beats ([`pamd::live::replay::Replayed::aimed`]): how
     /// many lie within 3 frames of an offline beat, of how many.
     aimed: [(usize, usize); 2],
+    /// Lookahead's and delay's seam gaps, every inpainted hop's.
+    seams: [Vec<SeamGap>; 2],
 }
 
 /// Of `aimed`, how many lie within 3 frames of one of `beats`.
@@ -222,6 +226,7 @@ fn song_row(
         bas: [off.score, 0.0, 0.0],
         pfc: [off_pfc, 0.0, 0.0],
         aimed: [(0, 0); 2],
+        seams: [Vec::new(), Vec::new()],
     };
     let mut row = format!(
         "| {} | {:.3} − {:.3} = {:+.3} | {:.3} | {}/{} |",
@@ -266,6 +271,7 @@ fn song_row(
         scores.bas[m + 1] = s.score;
         scores.pfc[m + 1] = live_pfc;
         scores.aimed[m] = aimed;
+        scores.seams[m] = live.seams;
         row += &format!(
             " {:.3} − {:.3} = {:+.3} | {:.0}% | {:.3} | {}/{} | {:.0}% | {:.3} − {:.3} |",
             s.score,
@@ -385,4 +391,26 @@ fn print_pfc(scores: &[Vec<Scores>]) {
         mean(1),
         mean(2)
     );
+}
+
+/// The gap at each hop's seam before easing ([`pamd::live::seam::SeamGap`]): how far the
+/// model's windows are from continuing the frames played.
+fn print_seams(scores: &[Vec<Scores>]) {
+    for (m, mode) in ["lookahead", "delay"].into_iter().enumerate() {
+        let gaps: Vec<SeamGap> = scores
+            .iter()
+            .flatten()
+            .flat_map(|s| s.seams[m].iter().copied())
+            .collect();
+        let n = gaps.len().max(1) as f64;
+        let mean = |f: fn(&SeamGap) -> f32| gaps.iter().map(|g| f64::from(f(g))).sum::<f64>() / n;
+        let worst = gaps.iter().map(|g| g.ground_m).fold(0.0f32, f32::max);
+        println!(
+            "Seam gap, {mode} ({} seams): root {:.1} cm mean, {:.1} cm worst; joints {:.1}° mean.",
+            gaps.len(),
+            100.0 * mean(|g| g.ground_m),
+            100.0 * worst,
+            mean(|g| g.joints_rad).to_degrees()
+        );
+    }
 }

@@ -12,7 +12,7 @@
 use super::generator::{GenerateError, WindowGenerator};
 use super::lookahead::window_features;
 use super::plausibility::{PlausibilityMonitor, WindowVerdict};
-use super::seam::ease_seam;
+use super::seam::{SeamGap, ease_seam};
 use super::{Heard, LiveConfig};
 use crate::beat::Bpm;
 use crate::beat::retrack::retrack;
@@ -109,6 +109,8 @@ pub struct HopMaker {
     humans: Vec<HumanFrame>,
     /// The beats sync aimed each hop at in the frames it played, music frames.
     aimed: Vec<usize>,
+    /// Each inpainted hop's seam gap, before easing.
+    seams: Vec<SeamGap>,
     /// Beats (music frames) to sync every hop to instead of its window's: a measurement of
     /// what the heard and predicted beats cost ([`HopMaker::aim_at`]).
     aim: Option<Vec<usize>>,
@@ -144,6 +146,7 @@ impl HopMaker {
             keep: Vec::new(),
             humans: Vec::new(),
             aimed: Vec::new(),
+            seams: Vec::new(),
             aim: None,
             next: 0,
         }
@@ -161,6 +164,12 @@ impl HopMaker {
     /// frames from the start: heard, re-tracked or predicted, as each hop had them.
     pub fn aimed_beats(&self) -> &[usize] {
         &self.aimed
+    }
+
+    /// Each inpainted hop's gap between the last frame played and its window's own version
+    /// of it, before easing, so far.
+    pub fn seam_gaps(&self) -> &[SeamGap] {
+        &self.seams
     }
 
     /// Frames in a window.
@@ -223,11 +232,12 @@ impl HopMaker {
             .into());
         }
         let known = self.keep.len();
-        if self.ease_seams
-            && let Some(played) = self.keep.last()
-        {
+        if let Some(played) = self.keep.last() {
             let own = window_poses[known - 1];
-            ease_seam(played, &own, &mut window_poses[known..]);
+            self.seams.push(SeamGap::between(played, &own));
+            if self.ease_seams {
+                ease_seam(played, &own, &mut window_poses[known..]);
+            }
         }
         window_poses[..known].copy_from_slice(&self.keep);
         let played = schedule.played(k);

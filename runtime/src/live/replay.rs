@@ -6,6 +6,7 @@
 use super::Heard;
 use super::hop_maker::{HopError, HopMaker};
 use super::pipeline::{LiveConfig, centi_bpm, period_frames, window_wait};
+use super::seam::SeamGap;
 use crate::features::{
     BEAT, FRAME_RATE, FeatureError, FeatureRow, HOP, SAMPLE_RATE, StreamingExtractor, events,
 };
@@ -44,6 +45,8 @@ pub struct Replayed {
     /// The beats beat sync aimed each hop at in the frames it played
     /// ([`HopMaker::aimed_beats`]).
     pub aimed: Vec<usize>,
+    /// Each inpainted hop's seam gap ([`HopMaker::seam_gaps`]).
+    pub seams: Vec<SeamGap>,
 }
 
 /// What the features thread had published after each audio chunk.
@@ -115,6 +118,7 @@ pub fn replay(
         let p = &published[c];
         if c == end && p.rows <= first_new {
             out.aimed = maker.aimed_beats().to_vec();
+            out.seams = maker.seam_gaps().to_vec();
             return Ok(out);
         }
         out.started_s.push(c as f64 * chunk_s);

@@ -15,6 +15,33 @@ use glam::{Quat, Vec3};
 /// Frames over which the gap in pelvis height and joint rotations is eased out.
 pub const SEAM_FRAMES: usize = 30;
 
+/// How far a window's own version of the last frame played is from it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SeamGap {
+    /// The pelvis's ground (x, y) distance, metres.
+    pub ground_m: f32,
+    /// The joints' rotation angle, mean over the joints, radians.
+    pub joints_rad: f32,
+}
+
+impl SeamGap {
+    /// The gap between `played` and `own`.
+    pub fn between(played: &Pose, own: &Pose) -> Self {
+        let d = played.root - own.root;
+        let joints_rad = played
+            .rotations
+            .iter()
+            .zip(&own.rotations)
+            .map(|(p, o)| p.angle_between(*o))
+            .sum::<f32>()
+            / JOINTS as f32;
+        SeamGap {
+            ground_m: d.x.hypot(d.y),
+            joints_rad,
+        }
+    }
+}
+
 /// Carry the gap between `played` (the last frame played) and `own` (the window's version
 /// of it) into `fresh`, the window's frames after it.
 pub fn ease_seam(played: &Pose, own: &Pose, fresh: &mut [Pose]) {
@@ -94,6 +121,16 @@ mod tests {
                 assert!(a.angle_between(*b) < 1e-3);
             }
         }
+    }
+
+    #[test]
+    fn the_gap_is_the_ground_distance_and_the_mean_joint_angle() {
+        let gap = SeamGap::between(&pose(0.3, 0.8, 0.2), &pose(0.0, 0.5, 0.0));
+        assert!((gap.ground_m - 0.3).abs() < 1e-6, "{gap:?}");
+        let moved = (JOINTS - 1) as f32 / JOINTS as f32;
+        assert!((gap.joints_rad - 0.2 * moved).abs() < 1e-4, "{gap:?}");
+        let same = SeamGap::between(&pose(0.1, 0.5, 0.1), &pose(0.1, 0.5, 0.1));
+        assert!(same.ground_m == 0.0 && same.joints_rad < 1e-3, "{same:?}");
     }
 
     #[test]

@@ -3,6 +3,9 @@
 //! runs the conditioned and unconditioned (learned null memory) passes as one batch of two
 //! inside and returns `uncond + w (cond - uncond)`, so guidance costs one call; at w = 1 that
 //! is the conditioned pass alone, which `denoiser_step_cond` runs at half the cost.
+//!
+//! An inpainting-aware model's step graphs also take `known` last: 1 for each frame of x_t
+//! given clean (live mode's frames already played), 0 elsewhere.
 
 use super::batch::WindowBatch;
 use super::chunks::Chunks;
@@ -26,10 +29,20 @@ pub struct Denoiser {
     t: WindowBatch,
     standing: WindowBatch,
     guidance: WindowBatch,
+    /// The known-frame mask (windows, frames, 1), where the step graphs take one.
+    known: Option<WindowBatch>,
+}
+
+/// The name of the step graphs' last input when the model is inpainting-aware.
+const KNOWN_INPUT: &str = "known";
+
+/// Whether a step graph takes the known-frame mask (its last input is named `known`).
+fn takes_known(spec: &GraphSpec) -> bool {
+    spec.inputs.last().is_some_and(|i| i.name == KNOWN_INPUT)
 }
 
 /// Plan a step graph (`guided`: it also takes the guidance weight) and check its shapes:
-/// x_t, t, memory, standing[, guidance] in, x0 out.
+/// x_t, t, memory, standing[, guidance][, known] in, x0 out.
 fn step_plan(
     manifest: &Manifest,
     key: &str,
@@ -39,18 +52,24 @@ fn step_plan(
     guided: bool,
     threads: Threads,
 ) -> Result<OnnxPlan, ModelError> {
-    let inputs = if guided { 5 } else { 4 };
+    let known = takes_known(spec);
+    let inputs = 4 + usize::from(guided) + usize::from(known);
     let step = plan(manifest, key, spec, windows, inputs, 1, threads)?;
     let b = batch_of(&step);
     let f = manifest.window;
-    let expected = [
+    let mut expected = vec![
         vec![b, f, FRAME_LEN],
         vec![b],
         vec![b, f, width],
         vec![b, FRAME_LEN],
-        vec![b],
     ];
-    for (i, want) in expected[..inputs].iter().enumerate() {
+    if guided {
+        expected.push(vec![b]);
+    }
+    if known {
+        expected.push(vec![b, f, 1]);
+    }
+    for (i, want) in expected.iter().enumerate() {
         expect_shape(
             manifest,
             format!("graphs.{key}.inputs[{i}] ('{}').shape", spec.inputs[i].name),
@@ -88,9 +107,17 @@ impl Denoiser {
             threads,
         )?;
         let b = batch_of(&guided);
+        let known = takes_known(&manifest.graphs.denoiser_step);
         let conditioned = match &manifest.graphs.denoiser_step_cond {
             Some(spec) => {
                 let key = "denoiser_step_cond";
+                if takes_known(spec) != known {
+                    return Err(manifest.contract(
+                        &format!("graphs.{key}.inputs"),
+                        format!("'{KNOWN_INPUT}' last exactly where denoiser_step has it"),
+                        format!("'{KNOWN_INPUT}' last: {}", takes_known(spec)),
+                    ));
+                }
                 let cond = step_plan(manifest, key, spec, windows, width, false, threads)?;
                 // One chunking serves both graphs: the same windows a call.
                 expect_shape(
@@ -115,7 +142,24 @@ impl Denoiser {
             t: WindowBatch::zeros(windows, 1, 1),
             standing,
             guidance: WindowBatch::zeros(windows, 1, 1),
+            known: known.then(|| WindowBatch::zeros(windows, f, 1)),
         })
+    }
+
+    /// Whether the model takes the known-frame mask: inpainted frames are then given clean.
+    pub fn takes_known_frames(&self) -> bool {
+        self.known.is_some()
+    }
+
+    /// Mark the first `frames` frames of every window as given clean, the rest as generated
+    /// (0: a fresh window); a model without the mask ignores this.
+    pub fn set_known_frames(&mut self, frames: usize) {
+        if let Some(known) = &mut self.known {
+            let f = self.frames;
+            for (i, v) in known.as_mut_slice().iter_mut().enumerate() {
+                *v = if i % f < frames { 1.0 } else { 0.0 };
+            }
+        }
     }
 
     /// Windows per call.
@@ -163,20 +207,20 @@ impl Denoiser {
         }
         self.t.as_mut_slice().fill(t.0 as f32);
         self.guidance.as_mut_slice().fill(guidance);
+        let known = self.known.as_ref();
         match (&mut self.conditioned, conditioned_only) {
             (Some(cond), true) => {
+                let inputs = [x_t, &self.t, music, &self.standing];
+                let inputs: Vec<&WindowBatch> = inputs.into_iter().chain(known).collect();
                 self.chunks
-                    .run(&[x_t, &self.t, music, &self.standing], x0, |ins, out| {
-                        cond.run(ins, &mut [out])
-                    })
+                    .run(&inputs, x0, |ins, out| cond.run(ins, &mut [out]))
             }
             _ => {
                 let plan = &mut self.plan;
-                self.chunks.run(
-                    &[x_t, &self.t, music, &self.standing, &self.guidance],
-                    x0,
-                    |ins, out| plan.run(ins, &mut [out]),
-                )
+                let inputs = [x_t, &self.t, music, &self.standing, &self.guidance];
+                let inputs: Vec<&WindowBatch> = inputs.into_iter().chain(known).collect();
+                self.chunks
+                    .run(&inputs, x0, |ins, out| plan.run(ins, &mut [out]))
             }
         }
     }

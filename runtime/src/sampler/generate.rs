@@ -239,7 +239,8 @@ impl Generator {
     /// Sample one window whose first `known.len() / width` frames are known (normalised, root
     /// x, y relative to the window's first frame): at every step they are replaced by the known
     /// frames noised to that step's level, so the rest is generated to continue them
-    /// (inpainting, as live mode's overlap with the previous window).
+    /// (inpainting, as live mode's overlap with the previous window). A model that takes the
+    /// known-frame mask is given them clean instead, from the first step, and told which they are.
     #[allow(clippy::too_many_arguments)]
     pub fn sample_inpainted(
         &mut self,
@@ -269,6 +270,14 @@ impl Generator {
         let steps = self.models.schedule.ddim_steps(options.ddim.steps)?;
         let mut eps = vec![0.0f32; known.map_or(0, <[f32]>::len)];
         let mut inpaint_noise = super::noise::SeededNoise::new(0x1a2b_3c4d);
+        let clean_known = self.models.denoiser.takes_known_frames();
+        let known_frames = known.map_or(0, |k| k.len() / x.width());
+        self.models
+            .denoiser
+            .set_known_frames(if clean_known { known_frames } else { 0 });
+        if let (true, Some(known)) = (clean_known, known) {
+            x.as_mut_slice()[..known.len()].copy_from_slice(known);
+        }
         let start = Instant::now();
         let music = self.models.encoder.encode(features)?;
         times.encoder = start.elapsed();
@@ -298,7 +307,9 @@ impl Generator {
                 if tie {
                     long::tie_overlaps(x, x0, sqrt_a, rebase.as_ref())
                 }
-                if let Some(known) = known {
+                if let (true, Some(known)) = (clean_known, known) {
+                    x.as_mut_slice()[..known.len()].copy_from_slice(known);
+                } else if let Some(known) = known {
                     inpaint_noise.fill(&mut eps);
                     let sigma = (1.0 - sqrt_a * sqrt_a).max(0.0).sqrt();
                     for ((v, k), e) in x.as_mut_slice().iter_mut().zip(known).zip(&eps) {

@@ -175,51 +175,60 @@ fn a_four_step_run_matches_pytorch() {
     }
 }
 
+/// An inpainting-aware model (its step graphs take `known`) and its reference, written by
+/// tests/python/make_known_model_fixture.py: the shipped model's steps take no mask.
+fn known_fixture() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/model_known_tiny")
+}
+
 #[test]
 fn an_inpainted_run_matches_pytorch() {
-    let Some((dir, r)) = reference("an_inpainted_run_matches_pytorch") else {
-        return;
-    };
-    if !r.join("inpainted.npy").exists() {
-        eprintln!(
-            "skipping: the model takes no known-frame mask, so its reference has no inpainted run"
-        );
-        return;
+    let mut models = vec![known_fixture()];
+    if let Some((dir, r)) = reference("an_inpainted_run_matches_pytorch (shipped model)")
+        && r.join("inpainted.npy").exists()
+    {
+        models.push(dir);
     }
-    let models = Generation::load(&dir, 1, Threads::ONE).unwrap();
-    assert!(
-        models.denoiser.takes_known_frames(),
-        "inpainted.npy without a 'known' input"
-    );
-    let (_, timesteps) = load(&r, "timesteps");
-    let (_, w) = load(&r, "guidance");
-    let mut generator = Generator::new(models, WindowPlan::covering(150, 150).unwrap()).unwrap();
-    let options = SampleOptions {
-        ddim: DdimConfig {
-            steps: timesteps.len(),
-            eta: 0.0,
-            clip_x0: Some([-1.0, 1.0]),
-        },
-        guidance: w[0],
-        refine: true,
-    };
-    let (_, known) = load(&r, "inpaint_known");
-    let mut x = batch(&r, "noise");
-    generator
-        .sample_inpainted(
-            &batch(&r, "features"),
-            &options,
-            &mut x,
-            &mut SeededNoise::new(0),
-            &known,
-            |_, _| {},
-            &mut StageTimes::default(),
-        )
-        .unwrap();
-    let d = max_diff(x.as_slice(), batch(&r, "inpainted").as_slice());
-    eprintln!(
-        "inpainted after {} steps: max abs diff {d:.2e}",
-        timesteps.len()
-    );
-    assert!(d < RUN_TOLERANCE, "inpainted differs by {d}");
+    for dir in models {
+        let r = dir.join("reference");
+        let models = Generation::load(&dir, 1, Threads::ONE).unwrap();
+        assert!(
+            models.denoiser.takes_known_frames(),
+            "{}: an inpainted reference for steps without a 'known' input",
+            dir.display()
+        );
+        let (_, timesteps) = load(&r, "timesteps");
+        let (_, w) = load(&r, "guidance");
+        let mut generator =
+            Generator::new(models, WindowPlan::covering(150, 150).unwrap()).unwrap();
+        let options = SampleOptions {
+            ddim: DdimConfig {
+                steps: timesteps.len(),
+                eta: 0.0,
+                clip_x0: Some([-1.0, 1.0]),
+            },
+            guidance: w[0],
+            refine: true,
+        };
+        let (_, known) = load(&r, "inpaint_known");
+        let mut x = batch(&r, "noise");
+        generator
+            .sample_inpainted(
+                &batch(&r, "features"),
+                &options,
+                &mut x,
+                &mut SeededNoise::new(0),
+                &known,
+                |_, _| {},
+                &mut StageTimes::default(),
+            )
+            .unwrap();
+        let d = max_diff(x.as_slice(), batch(&r, "inpainted").as_slice());
+        eprintln!("{}: inpainted run, max abs diff {d:.2e}", dir.display());
+        assert!(
+            d < RUN_TOLERANCE,
+            "{}: inpainted differs by {d}",
+            dir.display()
+        );
+    }
 }

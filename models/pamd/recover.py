@@ -5,8 +5,9 @@ own checkpoint is gone (checkpoints are not committed; the graphs are).
 
 Named initializers are parameters as they are. A linear layer over a 3-d input is exported as
 MatMul by a transposed, unnamed weight and then Add of its named bias, so the weight is the
-transpose of the MatMul's constant whose output that bias is added to. The checkpoint holds the weights' average (what export
-wrote) as both the weights and their average, and no optimiser state.
+transpose of the MatMul's constant whose output that bias is added to. The checkpoint holds
+the weights' average (what export wrote) as both the weights and their average, and no
+optimiser state.
 """
 
 import argparse

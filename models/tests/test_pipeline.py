@@ -35,12 +35,19 @@ def synthetic_dataset(cache: Path):
              f_max=f.reshape(-1, 35).max(0))
 
 
-def test_tiny_trains_exports_and_matches_onnx(tmp_path):
+def trained_tiny(tmp_path):
+    """The tiny config trained on synthetic windows in `tmp_path`: the environment that finds
+    its cache, and the Python that ran it."""
     cache = tmp_path / "cache"
     synthetic_dataset(cache)
     env = dict(os.environ, PAMD_MODELS_CACHE=str(cache))
-    py = sys.executable
-    subprocess.run([py, "-m", "pamd.train", "--config", "tiny"], cwd=HERE, env=env, check=True)
+    subprocess.run([sys.executable, "-m", "pamd.train", "--config", "tiny"], cwd=HERE, env=env, check=True)
+    return env, sys.executable
+
+
+def test_tiny_trains_exports_and_matches_onnx(tmp_path):
+    env, py = trained_tiny(tmp_path)
+    cache = tmp_path / "cache"
     ckpt = cache / "ckpt" / "tiny.pt"
     assert ckpt.exists()
     # The checkpoint carries the weights' moving average: the prior as trained (frozen before
@@ -102,11 +109,7 @@ def test_tiny_trains_exports_and_matches_onnx(tmp_path):
 
 
 def test_a_recovered_checkpoint_re_exports_the_same_graphs_and_fine_tunes_to_known_frames(tmp_path):
-    cache = tmp_path / "cache"
-    synthetic_dataset(cache)
-    env = dict(os.environ, PAMD_MODELS_CACHE=str(cache))
-    py = sys.executable
-    subprocess.run([py, "-m", "pamd.train", "--config", "tiny"], cwd=HERE, env=env, check=True)
+    env, py = trained_tiny(tmp_path)
     first, again = tmp_path / "first", tmp_path / "again"
     subprocess.run([py, "-m", "pamd.export", "--config", "tiny", "--out", str(first)], cwd=HERE, env=env,
                    check=True)

@@ -51,6 +51,21 @@ fn max_diff(a: &[f32], b: &[f32]) -> f32 {
         .fold(0.0, f32::max)
 }
 
+/// The reference run's sampling: its steps and guidance, deterministic DDIM, x0 clamped.
+fn reference_options(r: &Path, refine: bool) -> SampleOptions {
+    let (_, timesteps) = load(r, "timesteps");
+    let (_, w) = load(r, "guidance");
+    SampleOptions {
+        ddim: DdimConfig {
+            steps: timesteps.len(),
+            eta: 0.0,
+            clip_x0: Some([-1.0, 1.0]),
+        },
+        guidance: w[0],
+        refine,
+    }
+}
+
 #[test]
 fn each_graph_matches_pytorch() {
     let Some((dir, r)) = reference("each_graph_matches_pytorch") else {
@@ -137,7 +152,6 @@ fn a_four_step_run_matches_pytorch() {
     };
     let models = Generation::load(&dir, 1, Threads::ONE).unwrap();
     let (_, timesteps) = load(&r, "timesteps");
-    let (_, w) = load(&r, "guidance");
     // The runtime's DDIM times are the reference's.
     let steps = models.schedule.ddim_steps(timesteps.len()).unwrap();
     let ours: Vec<f32> = steps.iter().map(|s| s.from.0 as f32).collect();
@@ -145,15 +159,7 @@ fn a_four_step_run_matches_pytorch() {
     let mut generator = Generator::new(models, WindowPlan::covering(150, 150).unwrap()).unwrap();
     let features = batch(&r, "features");
     for (refine, name) in [(false, "sampled"), (true, "refined")] {
-        let options = SampleOptions {
-            ddim: DdimConfig {
-                steps: timesteps.len(),
-                eta: 0.0,
-                clip_x0: Some([-1.0, 1.0]),
-            },
-            guidance: w[0],
-            refine,
-        };
+        let options = reference_options(&r, refine);
         let mut x = batch(&r, "noise");
         let mut times = StageTimes::default();
         generator
@@ -197,19 +203,9 @@ fn an_inpainted_run_matches_pytorch() {
             "{}: an inpainted reference for steps without a 'known' input",
             dir.display()
         );
-        let (_, timesteps) = load(&r, "timesteps");
-        let (_, w) = load(&r, "guidance");
         let mut generator =
             Generator::new(models, WindowPlan::covering(150, 150).unwrap()).unwrap();
-        let options = SampleOptions {
-            ddim: DdimConfig {
-                steps: timesteps.len(),
-                eta: 0.0,
-                clip_x0: Some([-1.0, 1.0]),
-            },
-            guidance: w[0],
-            refine: true,
-        };
+        let options = reference_options(&r, true);
         let (_, known) = load(&r, "inpaint_known");
         let mut x = batch(&r, "noise");
         generator

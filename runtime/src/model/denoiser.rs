@@ -112,10 +112,11 @@ impl Denoiser {
             Some(spec) => {
                 let key = "denoiser_step_cond";
                 if takes_known(spec) != known {
+                    let has = |yes: bool| if yes { "the" } else { "no" };
                     return Err(manifest.contract(
                         &format!("graphs.{key}.inputs"),
-                        format!("'{KNOWN_INPUT}' last exactly where denoiser_step has it"),
-                        format!("'{KNOWN_INPUT}' last: {}", takes_known(spec)),
+                        format!("{} '{KNOWN_INPUT}' input, as denoiser_step", has(known)),
+                        format!("{} '{KNOWN_INPUT}' input", has(!known)),
                     ));
                 }
                 let cond = step_plan(manifest, key, spec, windows, width, false, threads)?;

@@ -270,13 +270,13 @@ impl Generator {
         let steps = self.models.schedule.ddim_steps(options.ddim.steps)?;
         let mut eps = vec![0.0f32; known.map_or(0, <[f32]>::len)];
         let mut inpaint_noise = super::noise::SeededNoise::new(0x1a2b_3c4d);
-        let clean_known = self.models.denoiser.takes_known_frames();
-        let known_frames = known.map_or(0, |k| k.len() / x.width());
+        // The known frames, where the model takes them clean.
+        let given = known.filter(|_| self.models.denoiser.takes_known_frames());
         self.models
             .denoiser
-            .set_known_frames(if clean_known { known_frames } else { 0 });
-        if let (true, Some(known)) = (clean_known, known) {
-            x.as_mut_slice()[..known.len()].copy_from_slice(known);
+            .set_known_frames(known.map_or(0, |k| k.len() / x.width()));
+        if let Some(given) = given {
+            x.as_mut_slice()[..given.len()].copy_from_slice(given);
         }
         let start = Instant::now();
         let music = self.models.encoder.encode(features)?;
@@ -307,8 +307,8 @@ impl Generator {
                 if tie {
                     long::tie_overlaps(x, x0, sqrt_a, rebase.as_ref())
                 }
-                if let (true, Some(known)) = (clean_known, known) {
-                    x.as_mut_slice()[..known.len()].copy_from_slice(known);
+                if let Some(given) = given {
+                    x.as_mut_slice()[..given.len()].copy_from_slice(given);
                 } else if let Some(known) = known {
                     inpaint_noise.fill(&mut eps);
                     let sigma = (1.0 - sqrt_a * sqrt_a).max(0.0).sqrt();

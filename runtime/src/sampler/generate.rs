@@ -268,10 +268,11 @@ impl Generator {
     ) -> Result<(), GenerateError> {
         options.check()?;
         let steps = self.models.schedule.ddim_steps(options.ddim.steps)?;
-        let mut eps = vec![0.0f32; known.map_or(0, <[f32]>::len)];
-        let mut inpaint_noise = super::noise::SeededNoise::new(0x1a2b_3c4d);
-        // The known frames, where the model takes them clean.
+        // The known frames given clean, where the model takes them so; else noised.
         let given = known.filter(|_| self.models.denoiser.takes_known_frames());
+        let noised = known.filter(|_| given.is_none());
+        let mut eps = vec![0.0f32; noised.map_or(0, <[f32]>::len)];
+        let mut inpaint_noise = super::noise::SeededNoise::new(0x1a2b_3c4d);
         self.models
             .denoiser
             .set_known_frames(known.map_or(0, |k| k.len() / x.width()));
@@ -309,7 +310,7 @@ impl Generator {
                 }
                 if let Some(given) = given {
                     x.as_mut_slice()[..given.len()].copy_from_slice(given);
-                } else if let Some(known) = known {
+                } else if let Some(known) = noised {
                     inpaint_noise.fill(&mut eps);
                     let sigma = (1.0 - sqrt_a * sqrt_a).max(0.0).sqrt();
                     for ((v, k), e) in x.as_mut_slice().iter_mut().zip(known).zip(&eps) {

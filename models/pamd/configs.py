@@ -51,6 +51,11 @@ class Config:
     # Weight of `known` in train.py: given frames against the model's version of them,
     # normalised units plus the root in m².
     w_known: float = 10.0
+    # Weight of `keep` in train.py, for fine-tunes (`--init`): on windows with no frame given,
+    # the denoiser's prediction against the starting weights' own, so a fine-tune toward
+    # given frames leaves fresh windows (every offline dance, each live dance's first) as
+    # they were. 0: no such term, and no second copy of the model.
+    w_keep: float = 0.0
 
     def dict(self):
         return asdict(self)

@@ -10,6 +10,7 @@ phase, step, optimiser and average included.
 
 import argparse
 import contextlib
+import copy
 import json
 import math
 import os
@@ -141,9 +142,12 @@ def beat_dip(positions: torch.Tensor, beats: torch.Tensor) -> torch.Tensor:
 class Objective(torch.nn.Module):
     """The denoiser's training loss as a module, so DDP sees its forward pass."""
 
-    def __init__(self, m: Models, cfg, ac):
+    def __init__(self, m: Models, cfg, ac, anchor: "Models | None" = None):
         super().__init__()
         self.m, self.cfg = m, cfg
+        # The starting weights, frozen, for the `keep` term; kept out of the module's
+        # parameters so DDP and the optimiser never see them.
+        self.anchor = [anchor] if anchor is not None else []
         self.register_buffer("ac", ac, persistent=False)
 
     def forward(self, x0, f, standing, t, noise, drop, known=None):
@@ -178,6 +182,7 @@ class Objective(torch.nn.Module):
             out["known"] = ((pred - x0).pow(2) * given).sum() / n + root.sum() / (n / pred.shape[-1] * 3)
         else:
             out["known"] = torch.zeros((), device=pred.device)
+        out["keep"] = self.keep(pred, xt, t, f, standing, drop, known)
         static = (pm[:, :-1, :4] > 0.95).float()[..., None]
         out["foot"] = (pv[:, :, FEET] * static).pow(2).mean()
         q = frame_quats(pm[:, ::5])
@@ -193,8 +198,23 @@ class Objective(torch.nn.Module):
         total = (cfg.w_recon * out["recon"] + cfg.w_vel * out["vel"] + cfg.w_fk * out["fk"]
                  + cfg.w_foot * out["foot"] + cfg.w_ndf * out["ndf"] + cfg.w_refine * out["refine"]
                  + cfg.w_root_acc * out["root_acc"] + cfg.w_fk_vel * out["fk_vel"]
-                 + cfg.w_beat * out["beat"] + cfg.w_known * out["known"])
+                 + cfg.w_beat * out["beat"] + cfg.w_known * out["known"]
+                 + cfg.w_keep * out["keep"])
         return total, out
+
+    def keep(self, pred, xt, t, f, standing, drop, known):
+        """Mean squared distance, on the windows with no frame given, between `pred` and the
+        starting weights' prediction from the same input; zero without an anchor."""
+        if not self.anchor:
+            return torch.zeros((), device=pred.device)
+        fresh = torch.ones(pred.shape[0], device=pred.device)
+        if known is not None:
+            fresh = (known.sum((1, 2)) == 0).to(pred.dtype)
+        a = self.anchor[0]
+        with torch.no_grad():
+            ref = a.denoiser(xt, t.float(), a.music(a.norm_features(f)), standing, drop)
+        per_window = (pred - ref).pow(2).mean((1, 2))
+        return (per_window * fresh).sum() / fresh.sum().clamp(min=1.0)
 
 
 def draw(cfg, b, shape, gen, dev):
@@ -323,9 +343,21 @@ def main():
         if start != latest:
             state["best"] = float("inf")
             state["init"] = f"{start} at step {state['step']}"
+            state.pop("anchor", None)
         print(f"resumed {start}: phase {state['phase']} step {state['step']} ndf {state['ndf_step']}")
         resumed_ema = ck.get("ema")
     state["overrides"] = overrides
+    anchor = None
+    if cfg.w_keep > 0:
+        if ck is None:
+            ap.error("w_keep: needs --init, the weights that fresh windows are kept to")
+        # A resumed fine-tune keeps the anchor it started from, not its own latest weights.
+        source = Path(state.setdefault("anchor", str(start)))
+        ack = ck if source == start else torch.load(source, map_location=dev, weights_only=False)
+        anchor = copy.deepcopy(m)
+        anchor.load_state_dict(ack.get("ema") or ack["models"], strict=False)
+        anchor.requires_grad_(False).eval()
+        print(f"fresh windows kept to {source} (w_keep {cfg.w_keep})")
     if overrides:
         print("config overrides: " + ", ".join(f"{k}={v}" for k, v in overrides.items()))
     gen = torch.Generator().manual_seed(1234 + state["step"] + state["ndf_step"] + rank)
@@ -361,7 +393,7 @@ def main():
     # Averaged from the first denoiser step (the prior is trained by then); a checkpoint from
     # before the average existed starts it at its own weights.
     ema = Ema(m, cfg.ema, resumed_ema)
-    objective = Objective(m, cfg, ac).to(dev)
+    objective = Objective(m, cfg, ac, anchor).to(dev)
     step_fn = objective
     if ddp:
         step_fn = torch.nn.parallel.DistributedDataParallel(objective, find_unused_parameters=True)

@@ -165,6 +165,39 @@ def test_root_acceleration_is_the_second_difference_in_metres_per_second_squared
     assert torch.allclose(a[..., 1:], torch.zeros(1, 8, 2, dtype=torch.float64), atol=1e-9)
 
 
+def test_keep_compares_fresh_windows_with_the_starting_weights_only():
+    import copy
+    import torch
+    from pamd.configs import CONFIGS
+    from pamd.diffusion import alphas_cumprod
+    from pamd.train import Models, Objective
+    cfg = CONFIGS["tiny"].overridden({"known_frames": "true", "w_keep": "1"})
+    torch.manual_seed(0)
+    m = Models(cfg, np.full(151, -1, np.float32), np.ones(151, np.float32),
+               np.full(35, -1, np.float32), np.ones(35, np.float32))
+    anchor = copy.deepcopy(m).requires_grad_(False)
+    obj = Objective(m, cfg, torch.from_numpy(alphas_cumprod(cfg.T)), anchor)
+    x0, f, stand = torch.rand(3, 150, 151) * 2 - 1, torch.randn(3, 150, 35), torch.zeros(3, 151)
+    t, noise, drop = torch.tensor([10, 500, 990]), torch.randn(3, 150, 151), torch.zeros(3, dtype=torch.bool)
+    fresh = torch.zeros(3, 150, 1)
+    given = fresh.clone()
+    given[:, :40] = 1
+    assert obj(x0, f, stand, t, noise, drop, fresh)[1]["keep"].item() == 0.0
+    with torch.no_grad():
+        m.denoiser.known.add_(1.0)  # only used where a frame is given
+        assert obj(x0, f, stand, t, noise, drop, fresh)[1]["keep"].item() == 0.0
+        for n, p in m.denoiser.named_parameters():
+            if n != "known":
+                p.add_(0.01 * torch.randn_like(p))
+    assert obj(x0, f, stand, t, noise, drop, fresh)[1]["keep"].item() > 0.0
+    # Windows with frames given are left to the `known` term.
+    assert obj(x0, f, stand, t, noise, drop, given)[1]["keep"].item() == 0.0
+    one_fresh = given.clone()
+    one_fresh[1] = 0
+    total, parts = obj(x0, f, stand, t, noise, drop, one_fresh)
+    assert parts["keep"].item() > 0.0
+    assert not any(p.requires_grad for p in anchor.parameters())
+
 
 def test_beat_dip_is_under_one_only_where_the_motion_slows_on_the_beat():
     from pamd.train import beat_dip

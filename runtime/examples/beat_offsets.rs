@@ -14,7 +14,7 @@
 //! 3 frames (recall).
 
 use pamd::audio::load_mono;
-use pamd::beat::retrack::retrack;
+use pamd::beat::retrack::{RetrackTempo, retrack};
 use pamd::beat::{Bpm, Octave, TrackerConfig};
 use pamd::features::{BEAT, Extractor, FeatureRow, HOP, SAMPLE_RATE, StreamingExtractor, events};
 use pamd::live::hop_maker::HopSchedule;
@@ -35,9 +35,10 @@ fn beat_frames(rows: &[FeatureRow]) -> Vec<i64> {
 
 /// The beats that delay mode's hops re-track for the frames they play: hop k plays frames
 /// `first..needed` ([`HopSchedule`]), made once `needed` rows are heard, from the onset
-/// envelope and the tempo the stream had then (`heard`: rows, envelope frames and tempo
-/// after each chunk).
+/// envelope and the tracker's tempo then (`heard`: rows, envelope frames and tempo after
+/// each chunk), at the tempo the hop maker takes ([`RetrackTempo`]).
 fn retracked_beats(rows: usize, envelope: &[f32], heard: &[(usize, usize, Bpm)]) -> Vec<i64> {
+    let mut tempo_of = RetrackTempo::default();
     let mut beats = Vec::new();
     for k in 0.. {
         let (first, needed) = (HOPS.first_new_frame(k), HOPS.rows_needed(k));
@@ -46,6 +47,9 @@ fn retracked_beats(rows: usize, envelope: &[f32], heard: &[(usize, usize, Bpm)])
         }
         let Some(&(_, onsets, tempo)) = heard.iter().find(|(r, _, _)| *r >= needed.min(rows))
         else {
+            continue;
+        };
+        let Some(tempo) = tempo_of.tempo(&envelope[..onsets], Some(tempo)) else {
             continue;
         };
         let r = retrack(&envelope[..onsets], tempo);

@@ -4,16 +4,63 @@
 //! beat as its frame arrives; a live hop is made a second or more after most of the frames
 //! it plays were heard, so their beats can be placed the way the offline track places them.
 //!
-//! The tempo stays the live tracker's: the offline track's tempo is a whole-song choice that
-//! a prefix of the song often does not make yet (`examples/beat_offsets`).
+//! The tempo is the offline track's choice for the music heard so far ([`RetrackTempo`])
+//! once 20 s are heard, the live tracker's before. The offline track keeps one tempo for
+//! the whole song, which a causal comb can miss for good (DANCE_W_33: the tracker holds
+//! 87 BPM, the offline track 150) and a prefix of the song makes only once enough of it
+//! is heard (`examples/beat_offsets`).
 
 use super::units::Bpm;
 use crate::features::beat_track::beat_track_to_end;
-use crate::features::{BEAT_TIGHTNESS, FRAME_RATE};
+use crate::features::tempo::MeanTempogram;
+use crate::features::{BEAT_TIGHTNESS, FRAME_RATE, TEMPO_WINDOW_FRAMES, edge_tempo_of};
 
 /// Envelope frames re-tracked, the latest: 60 s. Paths through the programme merge within a
 /// few beats, so older music would not move the recent beats; it bounds the cost of a hop.
 pub const RETRACK_FRAMES: usize = 1800;
+
+/// Frames heard after which the heard music's own tempo is taken: 20 s. From 10 s it read
+/// another tempo more often (`examples/beat_offsets`: DANCE_W_33's re-tracked beats agreed
+/// less with the offline ones than from 15, 20 or 30 s, which agreed alike).
+pub const HEARD_TEMPO_AFTER_FRAMES: usize = 600;
+
+/// A tracker's tempo this close to the heard music's (a share of it) is the same tempo, and
+/// is kept: the heard tempo is a whole lag of the tempogram (11 frames is 163.6 BPM, 10 is
+/// 180), and a bar predicted from it drifts off the beat within a window.
+pub const SAME_TEMPO: f64 = 0.06;
+
+/// The tempo heard beats are re-tracked at: EDGE's choice ([`crate::features::edge_tempo`])
+/// over the onset envelope heard so far, from the stream's start as the offline track
+/// takes a file's, kept up to date as it grows.
+#[derive(Debug, Clone)]
+pub struct RetrackTempo {
+    tempogram: MeanTempogram,
+}
+
+impl Default for RetrackTempo {
+    fn default() -> Self {
+        Self {
+            tempogram: MeanTempogram::new(TEMPO_WINDOW_FRAMES),
+        }
+    }
+}
+
+impl RetrackTempo {
+    /// The tempo for the onset `envelope` heard so far (each call's extends the last): the
+    /// heard music's own once [`HEARD_TEMPO_AFTER_FRAMES`] are heard, unless `tracker`'s
+    /// is the same tempo within [`SAME_TEMPO`]; `tracker`'s then, and before.
+    pub fn tempo(&mut self, envelope: &[f32], tracker: Option<Bpm>) -> Option<Bpm> {
+        if envelope.len() < HEARD_TEMPO_AFTER_FRAMES {
+            return tracker;
+        }
+        let heard = edge_tempo_of(self.tempogram.update(envelope));
+        match tracker {
+            _ if heard <= 0.0 => tracker,
+            Some(t) if (t.0 / heard - 1.0).abs() <= SAME_TEMPO => tracker,
+            _ => Some(Bpm(heard)),
+        }
+    }
+}
 
 /// The beats of the heard envelope's last [`RETRACK_FRAMES`], re-tracked at `tempo`.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -65,6 +112,22 @@ mod tests {
         assert_eq!(r.beats.last(), Some(&289));
         assert!(r.beats.iter().all(|b| b % 15 == 4), "{:?}", r.beats);
         assert!(r.beats.len() >= 19, "{:?}", r.beats);
+    }
+
+    #[test]
+    fn the_heard_tempo_replaces_another_trackers_after_20_s() {
+        // 150 BPM: a pulse every 12 frames.
+        let env = pulses(HEARD_TEMPO_AFTER_FRAMES + 200, 12, 5);
+        let mut tempo = RetrackTempo::default();
+        let early = &env[..HEARD_TEMPO_AFTER_FRAMES - 1];
+        assert_eq!(tempo.tempo(early, Some(Bpm(90.0))), Some(Bpm(90.0)));
+        assert_eq!(tempo.tempo(early, None), None);
+        let heard = tempo.tempo(&env[..HEARD_TEMPO_AFTER_FRAMES], Some(Bpm(90.0)));
+        assert_eq!(heard, Some(Bpm(150.0)));
+        assert_eq!(tempo.tempo(&env, None), Some(Bpm(150.0)));
+        // The same tempo to a few percent: the tracker's finer one is kept.
+        assert_eq!(tempo.tempo(&env, Some(Bpm(147.5))), Some(Bpm(147.5)));
+        assert_eq!(tempo.tempo(&env, Some(Bpm(75.0))), Some(Bpm(150.0)));
     }
 
     #[test]

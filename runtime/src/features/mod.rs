@@ -156,9 +156,13 @@ pub(crate) fn check_finite(samples: &[f32], offset: usize) -> Result<(), Feature
 /// The tempo (BPM) that EDGE hands `beat_track`: librosa's `tempo` with its prior at
 /// 120 BPM gives `start_bpm`, and `beat_track` re-runs `tempo` with the prior there.
 pub fn edge_tempo(env: &[f32]) -> f64 {
-    let tg = tempo::mean_tempogram(env, TEMPO_WINDOW_FRAMES);
-    let start = tempo::tempo_from_tempogram(&tg, FRAME_RATE, 120.0);
-    tempo::tempo_from_tempogram(&tg, FRAME_RATE, start)
+    edge_tempo_of(&tempo::mean_tempogram(env, TEMPO_WINDOW_FRAMES))
+}
+
+/// [`edge_tempo`] from the mean tempogram `tg` of an envelope at [`FRAME_RATE`].
+pub fn edge_tempo_of(tg: &[f64]) -> f64 {
+    let start = tempo::tempo_from_tempogram(tg, FRAME_RATE, 120.0);
+    tempo::tempo_from_tempogram(tg, FRAME_RATE, start)
 }
 
 /// How the chroma's CQT is tuned.

@@ -90,30 +90,74 @@ impl TempogramColumn {
 /// The mean tempogram column of `env`: autocorrelation of each Hann-windowed `win`-frame
 /// window centred on every frame (linear ramps to zero padding the ends), max-normalised.
 pub fn mean_tempogram(env: &[f32], win: usize) -> Vec<f64> {
-    let n = env.len();
-    let half = win / 2;
-    let mut padded = Vec::with_capacity(n + 2 * half);
-    let (first, last) = (
-        env.first().copied().unwrap_or(0.0),
-        env.last().copied().unwrap_or(0.0),
-    );
-    padded.extend((0..half).map(|k| first as f64 * k as f64 / half as f64));
-    padded.extend(env.iter().map(|&e| e as f64));
-    padded.extend((0..half).map(|k| last as f64 * (half - 1 - k) as f64 / half as f64));
-    let mut column = TempogramColumn::new(win);
-    let mut mean = vec![0.0; win];
-    for t in 0..n {
-        if t + win > padded.len() {
-            break;
+    MeanTempogram::new(win).update(env).to_vec()
+}
+
+/// [`mean_tempogram`] of an envelope that grows, kept up to date in a few columns a frame:
+/// a column whose window ends before the envelope's end ramp never changes again, so only
+/// the last `win / 2` are remade at each update. Buffers are made once.
+#[derive(Debug, Clone)]
+pub struct MeanTempogram {
+    column: TempogramColumn,
+    win: usize,
+    /// Columns `0..settled`, summed: those whose windows end inside the envelope.
+    settled: usize,
+    settled_sum: Vec<f64>,
+    /// The envelope's first frame, which the start ramp scales.
+    first: f32,
+    mean: Vec<f64>,
+}
+
+impl MeanTempogram {
+    /// Nothing heard yet, columns over `win` frames.
+    pub fn new(win: usize) -> Self {
+        Self {
+            column: TempogramColumn::new(win),
+            win,
+            settled: 0,
+            settled_sum: vec![0.0; win],
+            first: 0.0,
+            mean: vec![0.0; win],
         }
-        column.add(padded[t..t + win].iter().copied(), &mut mean);
     }
-    if n > 0 {
-        for m in &mut mean {
-            *m /= n as f64;
+
+    /// The mean tempogram of `env`, which extends the envelope of the last update.
+    pub fn update(&mut self, env: &[f32]) -> &[f64] {
+        let (n, half) = (env.len(), self.win / 2);
+        if self.settled == 0 {
+            self.first = env.first().copied().unwrap_or(0.0);
         }
+        let last = env.last().copied().unwrap_or(0.0);
+        let (first, win) = (self.first, self.win);
+        // Frame p of the envelope with its ramps: `half` frames rising to its first value
+        // before it, `half` falling from its last value after it.
+        let padded = |p: usize| -> f64 {
+            if p < half {
+                first as f64 * p as f64 / half as f64
+            } else if p < half + n {
+                env[p - half] as f64
+            } else {
+                last as f64 * (half - 1 - (p - half - n)) as f64 / half as f64
+            }
+        };
+        let columns = (0..n).take_while(|t| t + win <= n + 2 * half).count();
+        while self.settled < columns && self.settled + win <= half + n {
+            let t = self.settled;
+            self.column
+                .add((t..t + win).map(padded), &mut self.settled_sum);
+            self.settled += 1;
+        }
+        self.mean.copy_from_slice(&self.settled_sum);
+        for t in self.settled..columns {
+            self.column.add((t..t + win).map(padded), &mut self.mean);
+        }
+        if n > 0 {
+            for m in &mut self.mean {
+                *m /= n as f64;
+            }
+        }
+        &self.mean
     }
-    mean
 }
 
 /// librosa's score for a tempogram value `v` at `bpm` under a prior at `start_bpm`: the
@@ -141,6 +185,49 @@ pub fn tempo_from_tempogram(tg: &[f64], frame_rate: f64, start_bpm: f64) -> f64 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The whole tempogram remade over each prefix, as the offline path computes it.
+    fn mean_tempogram_from_scratch(env: &[f32], win: usize) -> Vec<f64> {
+        let n = env.len();
+        let half = win / 2;
+        let mut padded = Vec::with_capacity(n + 2 * half);
+        let (first, last) = (
+            env.first().copied().unwrap_or(0.0),
+            env.last().copied().unwrap_or(0.0),
+        );
+        padded.extend((0..half).map(|k| first as f64 * k as f64 / half as f64));
+        padded.extend(env.iter().map(|&e| e as f64));
+        padded.extend((0..half).map(|k| last as f64 * (half - 1 - k) as f64 / half as f64));
+        let mut column = TempogramColumn::new(win);
+        let mut mean = vec![0.0; win];
+        for t in 0..n {
+            if t + win > padded.len() {
+                break;
+            }
+            column.add(padded[t..t + win].iter().copied(), &mut mean);
+        }
+        for m in &mut mean {
+            *m /= n.max(1) as f64;
+        }
+        mean
+    }
+
+    #[test]
+    fn a_growing_envelope_keeps_the_tempogram_of_each_prefix() {
+        let env: Vec<f32> = (0..700)
+            .map(|i| ((i * 7919) % 13) as f32 / 13.0 + if i % 17 == 0 { 2.0 } else { 0.0 })
+            .collect();
+        for win in [240, 31] {
+            let mut grown = MeanTempogram::new(win);
+            for n in [1, 5, win / 2, win, win + 1, 300, 301, 450, 700] {
+                assert_eq!(
+                    grown.update(&env[..n]),
+                    &mean_tempogram_from_scratch(&env[..n], win)[..],
+                    "win {win}, {n} frames"
+                );
+            }
+        }
+    }
 
     #[test]
     fn a_pulse_train_gives_its_tempo() {

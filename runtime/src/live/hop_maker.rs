@@ -15,7 +15,7 @@ use super::plausibility::{PlausibilityMonitor, WindowVerdict};
 use super::seam::{SeamGap, ease_seam};
 use super::{Heard, LiveConfig};
 use crate::beat::Bpm;
-use crate::beat::retrack::retrack;
+use crate::beat::retrack::{RetrackTempo, retrack};
 use crate::features::{BEAT, FRAME_RATE, events};
 use crate::motion::beat_sync::{BeatSync, Synced};
 use crate::motion::{Pose, fk};
@@ -100,6 +100,8 @@ pub struct HopMaker {
     legs: LegMode,
     /// Re-track the heard beats with hindsight before each window ([`crate::beat::retrack`]).
     retrack: bool,
+    /// The tempo they are re-tracked at.
+    retrack_tempo: RetrackTempo,
     /// Ease the gap at each seam ([`super::seam`]).
     ease_seams: bool,
     /// The next window's first frames, inpainted: the last frames played and the frames
@@ -142,6 +144,7 @@ impl HopMaker {
             robot,
             legs: config.legs,
             retrack: config.retrack_beats,
+            retrack_tempo: RetrackTempo::default(),
             ease_seams: config.ease_seams,
             keep: Vec::new(),
             humans: Vec::new(),
@@ -218,6 +221,20 @@ impl HopMaker {
         let (window, hop) = (schedule.window, schedule.hop());
         // Window k covers music frames [window_start, window_start + window).
         let window_start = k * hop;
+        let heard = if self.retrack {
+            // The bars ahead are predicted at the tempo the heard beats are re-tracked at,
+            // so the beats they copy stay in phase.
+            let tracker = heard
+                .beat_period_frames
+                .map(|p| Bpm::from_period(p, FRAME_RATE));
+            let tempo = self.retrack_tempo.tempo(heard.envelope, tracker);
+            Heard {
+                beat_period_frames: tempo.map(|b| b.period_frames(FRAME_RATE)),
+                ..heard
+            }
+        } else {
+            heard
+        };
         let retracked = heard
             .beat_period_frames
             .filter(|_| self.retrack)
@@ -313,6 +330,7 @@ impl HopMaker {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::beat::retrack::HEARD_TEMPO_AFTER_FRAMES;
     use crate::features::{FEATURE_DIM, FeatureRow, ONSET};
     use glam::Vec3;
     use std::sync::{Arc, Mutex};
@@ -565,5 +583,46 @@ mod tests {
                 "retracking {on}: {beats:?}"
             );
         }
+    }
+
+    #[test]
+    fn past_20_s_re_tracking_takes_the_heard_musics_own_tempo() {
+        // Onsets every 12 frames from 3 (150 BPM) while the tracker holds 20 frames a beat.
+        let n = HEARD_TEMPO_AFTER_FRAMES + 300;
+        let mut rows = vec![[0.0f32; FEATURE_DIM]; n];
+        for (t, row) in rows.iter_mut().enumerate() {
+            row[ONSET.start] = if t % 12 == 3 { 4.0 } else { 0.05 };
+        }
+        let config = LiveConfig {
+            beat_sync: None,
+            ..LiveConfig::default()
+        };
+        let (mut maker, log) = swinging_maker(&config);
+        let (mut poses, mut angles) = (Vec::new(), Vec::new());
+        let mut k = 0;
+        while maker.rows_needed(k) <= n {
+            let heard = &rows[..maker.rows_needed(k)];
+            make(&mut maker, heard, &mut poses, &mut angles);
+            k += 1;
+        }
+        let log = log.lock().expect("log");
+        let on_onsets = |k: usize| {
+            let beats = events(&log.features[k], BEAT.start);
+            let start = maker.schedule().hop() * k;
+            let hits = beats.iter().filter(|&&t| (t + start) % 12 == 3).count();
+            (hits, beats.len())
+        };
+        // Early windows are re-tracked at the tracker's 20 frames, the last at 12.
+        let (hits, beats) = on_onsets(1);
+        assert!(
+            hits * 2 < beats,
+            "window 1: {hits} of {beats} beats on the onsets"
+        );
+        let (hits, beats) = on_onsets(k - 1);
+        assert!(
+            beats >= 11 && hits == beats,
+            "window {}: {hits} of {beats}",
+            k - 1
+        );
     }
 }

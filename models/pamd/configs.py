@@ -54,7 +54,8 @@ class Config:
     # Weight of `keep` in train.py, for fine-tunes (`--init`): on windows with no frame given,
     # the denoiser's prediction against the starting weights' own, so a fine-tune toward
     # given frames leaves fresh windows (every offline dance, each live dance's first) as
-    # they were. 0: no such term, and no second copy of the model.
+    # they were; the refiner is then kept as it was too. 0: no such term, and no second copy
+    # of the model.
     w_keep: float = 0.0
 
     def dict(self):

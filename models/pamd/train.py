@@ -390,6 +390,11 @@ def main():
             save(latest, m, None, state, cfg)
     for p in m.ndf.parameters():
         p.requires_grad_(False)
+    if anchor is not None:
+        # The refiner is kept too: retrained on the fine-tune's drifting decoder, it moved
+        # fresh windows' foot contacts (seed-0 PFC 0.241, against 0.208 with it as it was).
+        for p in m.refiner.parameters():
+            p.requires_grad_(False)
     # Averaged from the first denoiser step (the prior is trained by then); a checkpoint from
     # before the average existed starts it at its own weights.
     ema = Ema(m, cfg.ema, resumed_ema)

@@ -4,11 +4,11 @@
 //! beat as its frame arrives; a live hop is made a second or more after most of the frames
 //! it plays were heard, so their beats can be placed the way the offline track places them.
 //!
-//! The tempo is the offline track's choice for the music heard so far ([`RetrackTempo`])
-//! once 20 s are heard, the live tracker's before. The offline track keeps one tempo for
-//! the whole song, which a causal comb can miss for good (DANCE_W_33: the tracker holds
-//! 87 BPM, the offline track 150) and a prefix of the song makes only once enough of it
-//! is heard (`examples/beat_offsets`).
+//! The tempo is the live tracker's, or, once 20 s are heard and where it is another tempo,
+//! the offline track's choice for the music heard so far ([`RetrackTempo`]). The offline
+//! track keeps one tempo for the whole song, which a causal comb can miss for good
+//! (DANCE_W_33: the tracker holds 87 BPM, the offline track 150) and a prefix of the song
+//! makes only once enough of it is heard (`examples/beat_offsets`).
 
 use super::units::Bpm;
 use crate::features::beat_track::beat_track_to_end;

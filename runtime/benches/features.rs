@@ -1,6 +1,7 @@
 //! Feature extraction cost: offline features of a 3-minute signal on one thread, and the
 //! streaming extractor's cost per 512-sample frame (mean from criterion; mean and worst
-//! over a whole 3-minute stream printed before it).
+//! over a whole 3-minute stream printed before it). Also printed: live re-tracking's cost
+//! per hop over the same 3 minutes, the heard tempo ([`RetrackTempo`]) and the beats.
 //!
 //!     cargo bench -p pamd --bench features
 //!
@@ -11,7 +12,9 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use pamd::features::{Extractor, HOP, SAMPLE_RATE, StreamingExtractor};
+use pamd::beat::Bpm;
+use pamd::beat::retrack::{RetrackTempo, retrack};
+use pamd::features::{Extractor, HOP, ONSET, SAMPLE_RATE, StreamingExtractor};
 
 /// Three minutes of the parity fixture's drum-and-chord groove, looped.
 fn three_minutes() -> Vec<f32> {
@@ -53,9 +56,37 @@ fn streaming_profile(audio: &[f32]) {
     );
 }
 
+/// Live re-tracking at every 2.5 s hop over the onset envelope of `audio`: the heard
+/// tempo's update and the beats' dynamic programme, mean and worst of each.
+fn retrack_profile(audio: &[f32]) {
+    let rows = Extractor::new().offline(audio).expect("features").rows;
+    let envelope: Vec<f32> = rows.iter().map(|r| r[ONSET.start]).collect();
+    let mut tempo = RetrackTempo::default();
+    let (mut tempo_t, mut beats_t) = (Vec::new(), Vec::new());
+    for end in (75..=envelope.len()).step_by(75) {
+        let t = Instant::now();
+        let bpm = tempo.tempo(black_box(&envelope[..end]), Some(Bpm(100.0)));
+        tempo_t.push(t.elapsed());
+        let t = Instant::now();
+        black_box(retrack(&envelope[..end], bpm.unwrap_or(Bpm(100.0))));
+        beats_t.push(t.elapsed());
+    }
+    let stats = |v: &[Duration]| {
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
+        let mean = v.iter().copied().map(ms).sum::<f64>() / v.len().max(1) as f64;
+        (mean, v.iter().copied().map(ms).fold(0.0, f64::max))
+    };
+    let ((tm, tw), (bm, bw)) = (stats(&tempo_t), stats(&beats_t));
+    println!(
+        "re-tracking, a hop every 2.5 s over 3 min ({} hops): heard tempo mean {tm:.2} ms, worst {tw:.2} ms; beats mean {bm:.2} ms, worst {bw:.2} ms",
+        tempo_t.len()
+    );
+}
+
 fn benches(c: &mut Criterion) {
     let audio = three_minutes();
     streaming_profile(&audio);
+    retrack_profile(&audio);
     let mut g = c.benchmark_group("features");
     g.sample_size(10);
     g.bench_function("offline_3min", |b| {

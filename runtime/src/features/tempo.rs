@@ -140,15 +140,15 @@ impl MeanTempogram {
                 last as f64 * (half - 1 - (p - half - n)) as f64 / half as f64
             }
         };
-        let columns = (0..n).take_while(|t| t + win <= n + 2 * half).count();
-        while self.settled < columns && self.settled + win <= half + n {
+        // One column a frame: the padded envelope is n + 2 half >= n + win - 1 long.
+        while self.settled < n && self.settled + win <= half + n {
             let t = self.settled;
             self.column
                 .add((t..t + win).map(padded), &mut self.settled_sum);
             self.settled += 1;
         }
         self.mean.copy_from_slice(&self.settled_sum);
-        for t in self.settled..columns {
+        for t in self.settled..n {
             self.column.add((t..t + win).map(padded), &mut self.mean);
         }
         if n > 0 {

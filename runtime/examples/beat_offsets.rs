@@ -49,9 +49,9 @@ fn retracked_beats(rows: usize, envelope: &[f32], heard: &[(usize, usize, Bpm)])
         else {
             continue;
         };
-        let Some(tempo) = tempo_of.tempo(&envelope[..onsets], Some(tempo)) else {
-            continue;
-        };
+        let tempo = tempo_of
+            .tempo(&envelope[..onsets], Some(tempo))
+            .unwrap_or(tempo);
         let r = retrack(&envelope[..onsets], tempo);
         beats.extend(
             r.beats

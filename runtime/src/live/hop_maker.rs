@@ -221,24 +221,21 @@ impl HopMaker {
         let (window, hop) = (schedule.window, schedule.hop());
         // Window k covers music frames [window_start, window_start + window).
         let window_start = k * hop;
-        let heard = if self.retrack {
-            // The bars ahead are predicted at the tempo the heard beats are re-tracked at,
-            // so the beats they copy stay in phase.
+        let (heard, retracked) = if self.retrack {
             let tracker = heard
                 .beat_period_frames
                 .map(|p| Bpm::from_period(p, FRAME_RATE));
             let tempo = self.retrack_tempo.tempo(heard.envelope, tracker);
-            Heard {
+            // The bars ahead are predicted at the tempo the heard beats are re-tracked at,
+            // so the beats they copy stay in phase.
+            let heard = Heard {
                 beat_period_frames: tempo.map(|b| b.period_frames(FRAME_RATE)),
                 ..heard
-            }
+            };
+            (heard, tempo.map(|b| retrack(heard.envelope, b)))
         } else {
-            heard
+            (heard, None)
         };
-        let retracked = heard
-            .beat_period_frames
-            .filter(|_| self.retrack)
-            .map(|p| retrack(heard.envelope, Bpm::from_period(p, FRAME_RATE)));
         let features = window_features(heard, window_start, window, retracked.as_ref());
         let mut window_poses = self.generator.generate(&features, &self.keep)?;
         if window_poses.len() != window {

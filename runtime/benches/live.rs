@@ -2,9 +2,11 @@
 //! output-loop jitter and held ticks, peak RSS, beat alignment of the live dance against the
 //! real music beside the offline dance, and int8 against f32.
 //!
-//!     cargo bench -p pamd --bench live [-- SECONDS] [latency]   (latency: that section only)
+//!     cargo bench -p pamd --bench live [-- SECONDS] [latency] [threads=N]
 //!
-//! Everything runs in this process on one generation thread (`Threads(1)`), live mode on the
+//! `latency` runs that section only; `threads=N` gives the model N threads for its matrix
+//! products (`pamd live --threads`, default 1).
+//! Everything runs in this process on one generation thread, live mode on the
 //! simulated OP3 at 100 Hz in real time, the song streamed by `FileSource` as `pamd live
 //! --input` does. Songs: three mma grooves rendered by fluidsynth (skipped without them)
 //! and the held-out dance-with-melody songs DANCE_C_8 and DANCE_W_17 (models/split.toml;
@@ -162,10 +164,11 @@ fn live_run(
     mode: LiveMode,
     event_s: Option<f64>,
     out: &Path,
+    threads: Threads,
 ) -> Result<LiveRun, String> {
     let robot = pamd::robot::load("op3").map_err(|e| e.to_string())?;
     let calls = Arc::new(Mutex::new(Vec::new()));
-    let inner = ModelWindows::load(dir, Threads(1), 0).map_err(|e| e.to_string())?;
+    let inner = ModelWindows::load(dir, threads, 0).map_err(|e| e.to_string())?;
     let window = inner.window_frames();
     let generator = Timed {
         inner,
@@ -173,7 +176,7 @@ fn live_run(
     };
     let manifest = Manifest::load(dir).map_err(|e| e.to_string())?;
     let monitor = PlausibilityMonitor::new(
-        PoseScorer::load(&manifest, Threads(1)).map_err(|e| e.to_string())?,
+        PoseScorer::load(&manifest, threads).map_err(|e| e.to_string())?,
         threshold_of(&manifest),
         false,
     );
@@ -496,6 +499,17 @@ fn main() {
         .skip(1)
         .find_map(|a| a.parse().ok())
         .unwrap_or(20.0);
+    let threads = match std::env::args().find_map(|a| a.strip_prefix("threads=").map(str::to_owned))
+    {
+        None => Threads::ONE,
+        Some(n) => match n.parse() {
+            Ok(n) if n > 0 => Threads(n),
+            _ => {
+                eprintln!("threads={n}: expected a positive number of threads");
+                std::process::exit(2);
+            }
+        },
+    };
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let out = root.join("target/live-bench");
     std::fs::create_dir_all(&out).expect("target/live-bench");
@@ -540,8 +554,12 @@ fn main() {
         "normal priority (PAMD_LIVE_REALTIME=1 for SCHED_FIFO)".to_string()
     };
     println!(
-        "## Live mode, model {} (one generation thread; output loop at {scheduling})",
-        dir.display()
+        "## Live mode, model {} (one generation thread, {} for the model's products; output loop at {scheduling})",
+        dir.display(),
+        match threads.0 {
+            1 => "one thread".to_string(),
+            n => format!("{n} threads"),
+        }
     );
     println!();
     println!(
@@ -558,7 +576,7 @@ fn main() {
             }
         };
         for mode in [LiveMode::Lookahead, LiveMode::Delay] {
-            let run = match live_run(&dir, song, mode, None, &out) {
+            let run = match live_run(&dir, song, mode, None, &out, threads) {
                 Ok(r) => r,
                 Err(e) => {
                     println!("| {} | {mode:?} | failed: {e} |", song.name);
@@ -605,7 +623,7 @@ fn main() {
         );
         let song = Song::new("onset".into(), samples, EVENT_S + 8.0);
         for mode in [LiveMode::Lookahead, LiveMode::Delay] {
-            match live_run(&dir, &song, mode, Some(EVENT_S), &out) {
+            match live_run(&dir, &song, mode, Some(EVENT_S), &out, threads) {
                 Ok(r) => println!(
                     "| {mode:?} | {} | {:.2} |",
                     r.latency_s.map_or("-".into(), |l| format!("{l:.2}")),

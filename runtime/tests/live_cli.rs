@@ -101,6 +101,8 @@ fn live_mode_dances_a_file_played_as_live() {
     );
     let err = refused(&["--guidance=-2"], &song);
     assert!(err.contains("guidance weight -2"), "{err}");
+    let err = refused(&["--threads", "0"], &song);
+    assert!(err.contains("--threads 0"), "{err}");
 }
 
 #[test]

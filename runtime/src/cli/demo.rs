@@ -83,7 +83,12 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     signal_hook::flag::register(signal_hook::consts::SIGINT, Arc::clone(&stop))
         .context("installing the Ctrl-C handler")?;
     let status_stop = Arc::new(AtomicBool::new(false));
-    let monitor = super::live::monitor(&dir, crate::live::PlausibilityMode::Count, None)?;
+    let monitor = super::live::monitor(
+        &dir,
+        crate::live::PlausibilityMode::Count,
+        None,
+        crate::model::Threads::ONE,
+    )?;
     let threshold = monitor.as_ref().map(|m| m.threshold());
     let mut pipeline = crate::live::start_monitored(
         audio,

@@ -94,6 +94,10 @@ pub struct LiveArgs {
     /// dance-with-melody poses; see `pamd::eval::plausibility`).
     #[arg(long, value_name = "RAD")]
     plausibility_threshold: Option<f32>,
+    /// Threads for the model's matrix products. One window's products are small: on a
+    /// two-core machine a second thread lowered headroom (`cargo bench --bench live`).
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
 }
 
 /// The monitor the options ask for, with the pose prior of the model in `dir`.
@@ -101,6 +105,7 @@ pub(super) fn monitor(
     dir: &std::path::Path,
     mode: PlausibilityMode,
     threshold: Option<f32>,
+    threads: crate::model::Threads,
 ) -> anyhow::Result<Option<PlausibilityMonitor>> {
     if let Some(t) = threshold
         && !(t.is_finite() && t > 0.0)
@@ -113,7 +118,7 @@ pub(super) fn monitor(
     let manifest = crate::model::Manifest::load(dir)
         .with_context(|| format!("loading the pose prior's manifest in {}", dir.display()))?;
     let threshold = threshold.map_or_else(|| threshold_of(&manifest), Radians);
-    let scorer = PoseScorer::load(&manifest, crate::model::Threads(1))
+    let scorer = PoseScorer::load(&manifest, threads)
         .with_context(|| format!("loading the pose prior in {}", dir.display()))?;
     Ok(Some(PlausibilityMonitor::new(
         scorer,
@@ -145,14 +150,17 @@ fn source(args: &LiveArgs) -> anyhow::Result<Box<dyn AudioSource>> {
 /// Run `pamd live` with the model (`--model`, or the shipped one) making the dance.
 pub fn run(args: LiveArgs) -> anyhow::Result<()> {
     let dir = args.model.clone().unwrap_or_else(crate::model::default_dir);
-    let mut windows =
-        crate::sampler::live::ModelWindows::load(&dir, crate::model::Threads(1), args.seed)
-            .with_context(|| {
-                format!(
-                    "loading the model in {} (set --model or PAMD_MODEL)",
-                    dir.display()
-                )
-            })?;
+    if args.threads == 0 {
+        bail!("--threads 0: expected at least one thread");
+    }
+    let threads = crate::model::Threads(args.threads);
+    let mut windows = crate::sampler::live::ModelWindows::load(&dir, threads, args.seed)
+        .with_context(|| {
+            format!(
+                "loading the model in {} (set --model or PAMD_MODEL)",
+                dir.display()
+            )
+        })?;
     if let Some(w) = args.guidance {
         windows
             .set_guidance(w)
@@ -163,7 +171,12 @@ pub fn run(args: LiveArgs) -> anyhow::Result<()> {
             .set_steps(steps)
             .with_context(|| format!("--steps {steps}"))?;
     }
-    let monitor = monitor(&dir, args.plausibility, args.plausibility_threshold)?;
+    let monitor = monitor(
+        &dir,
+        args.plausibility,
+        args.plausibility_threshold,
+        threads,
+    )?;
     run_with(args, Box::new(windows), monitor)
 }
 

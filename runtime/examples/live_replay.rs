@@ -12,7 +12,8 @@
 //! dance's BAS against the streamed beat column it was synced to. The model is `PAMD_MODEL`
 //! or the shipped one.
 //! With several seeds (`--seeds 0,5,9`) a table per seed follows, then the 90% goal on the
-//! means over the seeds, beside how far offline moves from one seed to another.
+//! means over the seeds, with a bootstrap interval over the seeds, beside how far offline
+//! moves from one seed to another.
 //! `--aim-offline-beats` syncs every live hop to the offline beat track instead of the beats
 //! its window heard or predicted (the model still hears its own features): what live mode's
 //! beats cost, which live mode itself cannot know.
@@ -325,7 +326,9 @@ fn print_spread(music: &[Song], seeds: &[u64], scores: &[Vec<Scores>]) {
         "Over seeds {}: BAS ÷ offline BAS, each the mean over seeds; offline ÷ offline at another seed, the mean over pairs\n",
         seed_list.join(", ")
     );
-    println!("| song | lookahead | delay | offline at another seed |");
+    println!(
+        "| song | lookahead (90% interval) | delay (90% interval) | offline at another seed |"
+    );
     println!("|---|---|---|---|");
     let (mut look_ok, mut delay_ok) = (0, 0);
     let mut pairs = Vec::new();
@@ -339,11 +342,18 @@ fn print_spread(music: &[Song], seeds: &[u64], scores: &[Vec<Scores>]) {
             .collect();
         let other = song_pairs.iter().sum::<f64>() / song_pairs.len() as f64;
         pairs.extend(song_pairs);
+        let interval = |k: usize| {
+            let runs: Vec<[f64; 2]> = bas.iter().map(|s| [s[i][0], s[i][k]]).collect();
+            let (lo, hi) = bootstrap_ratio(&runs);
+            format!("({:.0}–{:.0}%)", 100.0 * lo, 100.0 * hi)
+        };
         println!(
-            "| {} | {:.0}% | {:.0}% | {:.0}% |",
+            "| {} | {:.0}% {} | {:.0}% {} | {:.0}% |",
             song.name,
             100.0 * look,
+            interval(1),
             100.0 * delay,
+            interval(2),
             100.0 * other
         );
     }
@@ -361,6 +371,33 @@ fn print_spread(music: &[Song], seeds: &[u64], scores: &[Vec<Scores>]) {
         pairs.iter().filter(|&&r| r >= 0.9).count(),
         pairs.len()
     );
+}
+
+/// The 5th and 95th percentiles of mean(live) ÷ mean(offline) over `runs` ([offline, live]
+/// BAS, one pair a seed) resampled with replacement: how far the ratio on the means could
+/// move with other seeds. A fixed generator, so a table prints the same each time.
+fn bootstrap_ratio(runs: &[[f64; 2]]) -> (f64, f64) {
+    const RESAMPLES: usize = 2000;
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = move || {
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    };
+    let n = runs.len();
+    let mut ratios: Vec<f64> = (0..RESAMPLES)
+        .map(|_| {
+            let (off, live) = (0..n).fold((0.0, 0.0), |(off, live), _| {
+                let r = runs[(next() % n as u64) as usize];
+                (off + r[0], live + r[1])
+            });
+            live / off
+        })
+        .collect();
+    ratios.sort_by(f64::total_cmp);
+    (ratios[RESAMPLES / 20], ratios[RESAMPLES - 1 - RESAMPLES / 20])
 }
 
 /// Of all the beats sync aimed at, in every run, the share within 3 frames of an offline

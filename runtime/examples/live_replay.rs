@@ -397,7 +397,10 @@ fn bootstrap_ratio(runs: &[[f64; 2]]) -> (f64, f64) {
         })
         .collect();
     ratios.sort_by(f64::total_cmp);
-    (ratios[RESAMPLES / 20], ratios[RESAMPLES - 1 - RESAMPLES / 20])
+    (
+        ratios[RESAMPLES / 20],
+        ratios[RESAMPLES - 1 - RESAMPLES / 20],
+    )
 }
 
 /// Of all the beats sync aimed at, in every run, the share within 3 frames of an offline

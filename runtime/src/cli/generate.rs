@@ -10,7 +10,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::audio::load_mono;
 use crate::features::{self, Extractor};
-use crate::model::{Generation, Manifest, Threads, default_dir};
+use crate::model::{Generation, Manifest, default_dir};
 use crate::motion::Metadata;
 use crate::motion::beat_sync::{BeatSync, WHOLE_DANCE_SKATE_WEIGHT};
 use crate::sampler::{Generator, SeededNoise, ddim_eta, guidance_weight, prepare_music};
@@ -101,9 +101,7 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
             args.beat_sync_skate
         );
     }
-    if args.threads == 0 {
-        bail!("--threads 0: expected at least one thread");
-    }
+    let threads = super::model_threads(args.threads)?;
     let manifest = Manifest::load(&dir).with_context(|| {
         format!(
             "loading the model in {} (set --model or PAMD_MODEL to another folder)",
@@ -129,7 +127,7 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     let features_time = start.elapsed();
     let start = Instant::now();
     let model_name = model_label(&dir);
-    let models = Generation::from_manifest(manifest, music.plan.count, Threads(args.threads))
+    let models = Generation::from_manifest(manifest, music.plan.count, threads)
         .with_context(|| format!("loading the models in {}", dir.display()))?;
     let load_time = start.elapsed();
     let mut generator = Generator::new(models, music.plan)?;

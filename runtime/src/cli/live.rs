@@ -150,10 +150,7 @@ fn source(args: &LiveArgs) -> anyhow::Result<Box<dyn AudioSource>> {
 /// Run `pamd live` with the model (`--model`, or the shipped one) making the dance.
 pub fn run(args: LiveArgs) -> anyhow::Result<()> {
     let dir = args.model.clone().unwrap_or_else(crate::model::default_dir);
-    if args.threads == 0 {
-        bail!("--threads 0: expected at least one thread");
-    }
-    let threads = crate::model::Threads(args.threads);
+    let threads = super::model_threads(args.threads)?;
     let mut windows = crate::sampler::live::ModelWindows::load(&dir, threads, args.seed)
         .with_context(|| {
             format!(

@@ -26,6 +26,12 @@ fn bus_cmd_protocol(s: &str) -> Result<bridge::Protocol, String> {
         .map_err(|e: bridge::protocol::UnknownProtocol| format!("'{s}': {e}"))
 }
 
+/// `--threads N` (`pamd generate`, `pamd live`) as the model's threads: at least one.
+fn model_threads(n: usize) -> anyhow::Result<crate::model::Threads> {
+    anyhow::ensure!(n > 0, "--threads 0: expected at least one thread");
+    Ok(crate::model::Threads(n))
+}
+
 /// Makes a servo humanoid dance to music.
 #[derive(Debug, Parser)]
 #[command(name = "pamd", version, about, long_about = None, propagate_version = true)]

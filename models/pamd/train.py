@@ -152,9 +152,8 @@ class Objective(torch.nn.Module):
 
     def forward(self, x0, f, standing, t, noise, drop, known=None):
         m, cfg = self.m, self.cfg
-        xt = q_sample(x0, t, noise, self.ac)
-        if known is not None:
-            xt = torch.where(known > 0, x0, xt)
+        noised = q_sample(x0, t, noise, self.ac)
+        xt = noised if known is None else torch.where(known > 0, x0, noised)
         mem = m.music(m.norm_features(f))
         pred = m.denoiser(xt, t.float(), mem, standing, drop, known)
         out = {}
@@ -182,7 +181,7 @@ class Objective(torch.nn.Module):
             out["known"] = ((pred - x0).pow(2) * given).sum() / n + root.sum() / (n / pred.shape[-1] * 3)
         else:
             out["known"] = torch.zeros((), device=pred.device)
-        out["keep"] = self.keep(pred, xt, t, f, standing, drop, known)
+        out["keep"] = self.keep(pred, xt, noised, t, f, standing, drop, known)
         static = (pm[:, :-1, :4] > 0.95).float()[..., None]
         out["foot"] = (pv[:, :, FEET] * static).pow(2).mean()
         q = frame_quats(pm[:, ::5])
@@ -202,19 +201,34 @@ class Objective(torch.nn.Module):
                  + cfg.w_keep * out["keep"])
         return total, out
 
-    def keep(self, pred, xt, t, f, standing, drop, known):
-        """Mean squared distance, on the windows with no frame given, between `pred` and the
-        starting weights' prediction from the same input; zero without an anchor."""
+    def keep(self, pred, xt, noised, t, f, standing, drop, known):
+        """Mean squared distance, per window, between `pred` and the starting weights'
+        prediction from the same input, averaged over the frames kept: every frame of a window
+        with none given, and with `keep_ramp` the new frames of the others, weighed in from the
+        seam; zero without an anchor."""
         if not self.anchor:
             return torch.zeros((), device=pred.device)
-        fresh = torch.ones(pred.shape[0], device=pred.device)
+        weight = torch.ones(pred.shape[:2] + (1,), device=pred.device, dtype=pred.dtype)
+        source = xt
         if known is not None:
-            fresh = (known.sum((1, 2)) == 0).to(pred.dtype)
+            n_given = known.sum(1, keepdim=True)
+            fresh = n_given == 0
+            if self.cfg.keep_ramp > 0:
+                # The shipped runtime inpaints by noising the given frames to the step's level.
+                source = torch.where(fresh, xt, noised)
+                frame = torch.arange(pred.shape[1], device=pred.device, dtype=pred.dtype)[None, :, None]
+                ramp = ((frame - n_given + 1) / self.cfg.keep_ramp).clamp(0.0, 1.0)
+                weight = torch.where(fresh, weight, ramp)
+            else:
+                weight = weight * fresh.to(pred.dtype)
         a = self.anchor[0]
         with torch.no_grad():
-            ref = a.denoiser(xt, t.float(), a.music(a.norm_features(f)), standing, drop)
-        per_window = (pred - ref).pow(2).mean((1, 2))
-        return (per_window * fresh).sum() / fresh.sum().clamp(min=1.0)
+            ref = a.denoiser(source, t.float(), a.music(a.norm_features(f)), standing, drop)
+        per_window = ((pred - ref).pow(2).mean(2, keepdim=True) * weight).sum((1, 2))
+        kept = weight.sum((1, 2))
+        frames = (kept > 0).to(pred.dtype)
+        per_window = per_window / kept.clamp(min=1e-6)
+        return (per_window * frames).sum() / frames.sum().clamp(min=1.0)
 
 
 def draw(cfg, b, shape, gen, dev):

@@ -199,6 +199,45 @@ def test_keep_compares_fresh_windows_with_the_starting_weights_only():
     assert not any(p.requires_grad for p in anchor.parameters())
 
 
+def test_keep_ramp_weighs_in_the_new_frames_of_windows_with_frames_given():
+    import copy
+    import torch
+    from pamd.configs import CONFIGS
+    from pamd.diffusion import alphas_cumprod
+    from pamd.train import Models, Objective
+    cfg = CONFIGS["tiny"].overridden({"known_frames": "true", "w_keep": "1", "keep_ramp": "30"})
+    torch.manual_seed(0)
+    m = Models(cfg, np.full(151, -1, np.float32), np.ones(151, np.float32),
+               np.full(35, -1, np.float32), np.ones(35, np.float32))
+    anchor = copy.deepcopy(m).requires_grad_(False)
+    obj = Objective(m, cfg, torch.from_numpy(alphas_cumprod(cfg.T)), anchor)
+    x0, f, stand = torch.rand(2, 150, 151) * 2 - 1, torch.randn(2, 150, 35), torch.zeros(2, 151)
+    t, noise, drop = torch.tensor([10, 500]), torch.randn(2, 150, 151), torch.zeros(2, dtype=torch.bool)
+    given = torch.zeros(2, 150, 1)
+    given[:, :40] = 1
+    every = torch.ones(2, 150, 1)
+    with torch.no_grad():
+        for n, p in m.denoiser.named_parameters():
+            p.add_(0.01 * torch.randn_like(p))
+    assert obj(x0, f, stand, t, noise, drop, given)[1]["keep"].item() > 0.0
+    # A window given whole has no new frame to keep.
+    assert obj(x0, f, stand, t, noise, drop, every)[1]["keep"].item() == 0.0
+    # The ramp: with the prediction one unit off the anchor's everywhere, the gradient on a
+    # frame is its weight: 0 where given, 1/30 on the first new frame, 1 from the 30th on.
+    a = anchor
+    with torch.no_grad():
+        ref = a.denoiser(x0[:1], t[:1].float(), a.music(a.norm_features(f[:1])), stand[:1], drop[:1])
+    pred = (ref + 1.0).requires_grad_(True)
+    loss = obj.keep(pred, x0[:1], x0[:1], t[:1], f[:1], stand[:1], drop[:1], given[:1])
+    assert abs(loss.item() - 1.0) < 1e-5
+    loss.backward()
+    g = pred.grad.sum(2)[0]
+    assert torch.all(g[:40] == 0)
+    assert torch.allclose(g[40] * 30, g[69], rtol=1e-4)
+    assert torch.allclose(g[69], g[149], rtol=1e-4)
+    assert g[55] < g[69]
+
+
 def test_beat_dip_is_under_one_only_where_the_motion_slows_on_the_beat():
     from pamd.train import beat_dip
     import torch

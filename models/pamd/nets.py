@@ -9,7 +9,7 @@ import math
 import torch
 from torch import nn
 
-from .skeleton import FEET, FRAME, JOINTS, PARENTS, frame_positions, matrix_to_quat, split_frame
+from .skeleton import FRAME, JOINTS, PARENTS, foot_positions, matrix_to_quat, split_frame
 
 WINDOW = 150
 FEATURES = 35
@@ -223,7 +223,8 @@ CONTACT_HEIGHT = 0.05
 
 def foot_features(x_metric: torch.Tensor) -> torch.Tensor:
     """Denormalised frames (B,150,151) -> (B,150,32): foot positions, velocities, labels, scores."""
-    pos = frame_positions(x_metric)[:, :, FEET]  # (B, N, 4, 3)
+    _, root, rot = split_frame(x_metric)
+    pos = foot_positions(root, rot)  # (B, N, 4, 3)
     vel = torch.cat([torch.zeros_like(pos[:, :1]), pos[:, 1:] - pos[:, :-1]], dim=1)
     height = pos[..., 2] - pos[..., 2].amin(dim=(1, 2), keepdim=True)
     speed = torch.sqrt((vel ** 2).sum(-1) + 1e-12)

@@ -82,6 +82,27 @@ def forward_kinematics(root: torch.Tensor, rot: torch.Tensor) -> torch.Tensor:
     return torch.stack(pos, dim=-2)
 
 
+def _compose(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """a @ b for (..., 3, 3) as a sum of elementwise products."""
+    return (a[..., :, :, None] * b[..., None, :, :]).sum(-2)
+
+
+def foot_positions(root: torch.Tensor, rot: torch.Tensor) -> torch.Tensor:
+    """Root (..., 3) and local rotations (..., 24, 3, 3) -> positions of the FEET joints
+    (..., 4, 3), as `forward_kinematics` gives them but along the two leg chains only, with
+    the 3 x 3 products written elementwise: in the refiner graph tract ran each small matmul
+    as a packed matrix product, about 0.1 ms apiece, most of the graph's time."""
+    offsets = torch.tensor(OFFSETS, dtype=root.dtype, device=root.device)
+    glob = {0: rot[..., 0, :, :]}
+    pos = {0: root}
+    for j in (1, 2, 4, 5, 7, 8, 10, 11):
+        p = PARENTS[j]
+        pos[j] = pos[p] + (glob[p] * offsets[j]).sum(-1)
+        if j not in FEET[2:]:  # the toes are the chains' ends
+            glob[j] = _compose(glob[p], rot[..., j, :, :])
+    return torch.stack([pos[j] for j in FEET], dim=-2)
+
+
 def frame_positions(x: torch.Tensor) -> torch.Tensor:
     """Denormalised frames (..., 151) -> joint positions (..., 24, 3), z-up metres."""
     _, root, rot = split_frame(x)

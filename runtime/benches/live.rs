@@ -634,6 +634,13 @@ fn main() {
         }
     }
 
+    // The int8 comparison below loads two more models into this process; the goal is live
+    // mode's, so its high-water mark is read here first.
+    println!();
+    println!(
+        "peak RSS after the live runs and their offline peers (VmHWM, before any int8 model loads): {} MB (goal < 200 MB)",
+        peak_rss_mb().map_or("-".into(), |m| format!("{m:.0}"))
+    );
     if latency_only {
         return;
     }
@@ -686,7 +693,7 @@ fn main() {
     }
     println!();
     println!(
-        "peak RSS of the whole process (VmHWM): {} MB (goal < 200 MB)",
+        "peak RSS of the whole process, int8 comparison included (VmHWM): {} MB",
         peak_rss_mb().map_or("-".into(), |m| format!("{m:.0}"))
     );
 }

@@ -1,9 +1,10 @@
-//! Where a denoising step's time goes under tract: every node of the optimised denoiser
-//! timed over repeated runs, summed by operator kind and listed by node. `cond` profiles the
-//! conditioned pass alone (guidance 1, the default), `guided` the batch-of-two step. The first
-//! line also gives the time a run takes with profiling off.
+//! Where a graph's time goes under tract: every node of the optimised graph timed over
+//! repeated runs, summed by operator kind and listed by node. `guided` (the default) profiles
+//! the batch-of-two denoising step, `cond` the conditioned pass alone (guidance 1, the
+//! default), `refiner` and `encoder` the once-a-window graphs. The first line also gives the
+//! time a run takes with profiling off.
 //!
-//!     cargo run --release -p pamd --example profile_graph -- [MODEL_DIR] [RUNS] [guided|cond]
+//!     cargo run --release -p pamd --example profile_graph -- [MODEL_DIR] [RUNS] [guided|cond|refiner|encoder]
 
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -25,7 +26,11 @@ fn main() -> TractResult<()> {
                     anyhow::anyhow!("{} has no denoiser_step_cond", dir.display())
                 })?,
             ),
-            Some(other) => anyhow::bail!("graph {other:?}: expected guided or cond"),
+            Some("refiner") => ("refiner.onnx", manifest.graphs.refiner),
+            Some("encoder") => ("music_encoder.onnx", manifest.graphs.music_encoder),
+            Some(other) => {
+                anyhow::bail!("graph {other:?}: expected guided, cond, refiner or encoder")
+            }
         }
     };
     let shapes: Vec<(String, Vec<usize>)> = spec
@@ -103,7 +108,7 @@ fn main() -> TractResult<()> {
     let mut ops: Vec<_> = by_op.into_iter().collect();
     ops.sort_by_key(|(_, (_, d))| std::cmp::Reverse(*d));
     println!(
-        "denoiser step: {:.2} ms a run over {runs} runs ({:.2} ms with profiling on)",
+        "{file}: {:.2} ms a run over {runs} runs ({:.2} ms with profiling on)",
         plain.as_secs_f64() * 1e3,
         per_run.as_secs_f64() * 1e3
     );

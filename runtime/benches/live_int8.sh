@@ -19,8 +19,9 @@ for g in ["music_encoder", "denoiser_step", "denoiser_step_cond", "refiner", "po
                      weight_type=QuantType.QInt8, op_types_to_quantize=["MatMul", "Gemm"])
 PY
 echo "wrote $out"
-# tract cannot analyse the quantised refiner (its Einsum); a second variant quantises only the
-# denoiser step graphs, where the time goes, and keeps the other graphs f32.
+# A second variant quantises only the denoiser step graphs, where the time goes, and keeps the
+# other graphs f32. (Before the refiner's FK was exported elementwise, tract could not analyse
+# the quantised refiner's Einsum, and this was the only int8 form that ran.)
 step=target/live-bench/small-int8-step
 rm -rf "$step" && cp -r models/small "$step" && rm -rf "$step/reference"
 cp "$out/denoiser_step.onnx" "$out/denoiser_step_cond.onnx" "$step/"

@@ -165,18 +165,24 @@ def test_root_acceleration_is_the_second_difference_in_metres_per_second_squared
     assert torch.allclose(a[..., 1:], torch.zeros(1, 8, 2, dtype=torch.float64), atol=1e-9)
 
 
-def test_keep_compares_fresh_windows_with_the_starting_weights_only():
+def keep_objective(**overrides):
+    """A tiny model, its frozen copy as the `keep` anchor, and their Objective."""
     import copy
     import torch
     from pamd.configs import CONFIGS
     from pamd.diffusion import alphas_cumprod
     from pamd.train import Models, Objective
-    cfg = CONFIGS["tiny"].overridden({"known_frames": "true", "w_keep": "1"})
+    cfg = CONFIGS["tiny"].overridden({"known_frames": "true", "w_keep": "1", **overrides})
     torch.manual_seed(0)
     m = Models(cfg, np.full(151, -1, np.float32), np.ones(151, np.float32),
                np.full(35, -1, np.float32), np.ones(35, np.float32))
     anchor = copy.deepcopy(m).requires_grad_(False)
-    obj = Objective(m, cfg, torch.from_numpy(alphas_cumprod(cfg.T)), anchor)
+    return m, anchor, Objective(m, cfg, torch.from_numpy(alphas_cumprod(cfg.T)), anchor)
+
+
+def test_keep_compares_fresh_windows_with_the_starting_weights_only():
+    import torch
+    m, anchor, obj = keep_objective()
     x0, f, stand = torch.rand(3, 150, 151) * 2 - 1, torch.randn(3, 150, 35), torch.zeros(3, 151)
     t, noise, drop = torch.tensor([10, 500, 990]), torch.randn(3, 150, 151), torch.zeros(3, dtype=torch.bool)
     fresh = torch.zeros(3, 150, 1)
@@ -200,17 +206,8 @@ def test_keep_compares_fresh_windows_with_the_starting_weights_only():
 
 
 def test_keep_ramp_weighs_in_the_new_frames_of_windows_with_frames_given():
-    import copy
     import torch
-    from pamd.configs import CONFIGS
-    from pamd.diffusion import alphas_cumprod
-    from pamd.train import Models, Objective
-    cfg = CONFIGS["tiny"].overridden({"known_frames": "true", "w_keep": "1", "keep_ramp": "30"})
-    torch.manual_seed(0)
-    m = Models(cfg, np.full(151, -1, np.float32), np.ones(151, np.float32),
-               np.full(35, -1, np.float32), np.ones(35, np.float32))
-    anchor = copy.deepcopy(m).requires_grad_(False)
-    obj = Objective(m, cfg, torch.from_numpy(alphas_cumprod(cfg.T)), anchor)
+    m, anchor, obj = keep_objective(keep_ramp="30")
     x0, f, stand = torch.rand(2, 150, 151) * 2 - 1, torch.randn(2, 150, 35), torch.zeros(2, 151)
     t, noise, drop = torch.tensor([10, 500]), torch.randn(2, 150, 151), torch.zeros(2, dtype=torch.bool)
     given = torch.zeros(2, 150, 1)

@@ -57,9 +57,10 @@ class Config:
     # they were; the refiner is then kept as it was too. 0: no such term, and no second copy
     # of the model.
     w_keep: float = 0.0
-    # With `w_keep`, windows with frames given are kept too, on their new frames, weighed in
-    # linearly to full weight `keep_ramp` frames past the last frame given, against the starting weights run
-    # as the shipped runtime inpaints (given frames noised). 0: fresh windows only.
+    # With `w_keep`, windows with frames given are kept too, on their new frames: weighed in
+    # linearly to full weight `keep_ramp` frames past the last frame given, against the
+    # starting weights run as the shipped runtime inpaints (given frames noised). 0: fresh
+    # windows only.
     keep_ramp: int = 0
 
     def dict(self):

@@ -224,11 +224,10 @@ class Objective(torch.nn.Module):
         a = self.anchor[0]
         with torch.no_grad():
             ref = a.denoiser(source, t.float(), a.music(a.norm_features(f)), standing, drop)
-        per_window = ((pred - ref).pow(2).mean(2, keepdim=True) * weight).sum((1, 2))
         kept = weight.sum((1, 2))
-        frames = (kept > 0).to(pred.dtype)
-        per_window = per_window / kept.clamp(min=1e-6)
-        return (per_window * frames).sum() / frames.sum().clamp(min=1.0)
+        per_window = ((pred - ref).pow(2).mean(2, keepdim=True) * weight).sum((1, 2)) / kept.clamp(min=1e-6)
+        counted = (kept > 0).to(pred.dtype)
+        return (per_window * counted).sum() / counted.sum().clamp(min=1.0)
 
 
 def draw(cfg, b, shape, gen, dev):

@@ -181,7 +181,7 @@ class Objective(torch.nn.Module):
             out["known"] = ((pred - x0).pow(2) * given).sum() / n + root.sum() / (n / pred.shape[-1] * 3)
         else:
             out["known"] = torch.zeros((), device=pred.device)
-        out["keep"] = self.keep(pred, xt, noised, t, f, standing, drop, known)
+        out["keep"] = self.keep(pred, noised, t, f, standing, drop, known)
         static = (pm[:, :-1, :4] > 0.95).float()[..., None]
         out["foot"] = (pv[:, :, FEET] * static).pow(2).mean()
         q = frame_quats(pm[:, ::5])
@@ -201,21 +201,19 @@ class Objective(torch.nn.Module):
                  + cfg.w_keep * out["keep"])
         return total, out
 
-    def keep(self, pred, xt, noised, t, f, standing, drop, known):
+    def keep(self, pred, noised, t, f, standing, drop, known):
         """Mean squared distance, per window, between `pred` and the starting weights'
-        prediction from the same input, averaged over the frames kept: every frame of a window
-        with none given, and with `keep_ramp` the new frames of the others, weighed in from the
-        seam; zero without an anchor."""
+        prediction from `noised` (every frame noised, as the shipped runtime inpaints; for a
+        window with no frame given, the denoiser's own input), averaged over the frames kept:
+        every frame of a window with none given, and with `keep_ramp` the new frames of the
+        others, weighed in from the seam; zero without an anchor."""
         if not self.anchor:
             return torch.zeros((), device=pred.device)
         weight = torch.ones(pred.shape[:2] + (1,), device=pred.device, dtype=pred.dtype)
-        source = xt
         if known is not None:
             n_given = known.sum(1, keepdim=True)
             fresh = n_given == 0
             if self.cfg.keep_ramp > 0:
-                # The shipped runtime inpaints by noising the given frames to the step's level.
-                source = torch.where(fresh, xt, noised)
                 frame = torch.arange(pred.shape[1], device=pred.device, dtype=pred.dtype)[None, :, None]
                 ramp = ((frame - n_given + 1) / self.cfg.keep_ramp).clamp(0.0, 1.0)
                 weight = torch.where(fresh, weight, ramp)
@@ -223,7 +221,7 @@ class Objective(torch.nn.Module):
                 weight = weight * fresh.to(pred.dtype)
         a = self.anchor[0]
         with torch.no_grad():
-            ref = a.denoiser(source, t.float(), a.music(a.norm_features(f)), standing, drop)
+            ref = a.denoiser(noised, t.float(), a.music(a.norm_features(f)), standing, drop)
         kept = weight.sum((1, 2))
         per_window = ((pred - ref).pow(2).mean(2, keepdim=True) * weight).sum((1, 2)) / kept.clamp(min=1e-6)
         counted = (kept > 0).to(pred.dtype)

@@ -225,7 +225,7 @@ def test_keep_ramp_weighs_in_the_new_frames_of_windows_with_frames_given():
     with torch.no_grad():
         ref = a.denoiser(x0[:1], t[:1].float(), a.music(a.norm_features(f[:1])), stand[:1], drop[:1])
     pred = (ref + 1.0).requires_grad_(True)
-    loss = obj.keep(pred, x0[:1], x0[:1], t[:1], f[:1], stand[:1], drop[:1], given[:1])
+    loss = obj.keep(pred, x0[:1], t[:1], f[:1], stand[:1], drop[:1], given[:1])
     assert abs(loss.item() - 1.0) < 1e-5
     loss.backward()
     g = pred.grad.sum(2)[0]

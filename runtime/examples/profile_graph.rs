@@ -2,7 +2,9 @@
 //! repeated runs, summed by operator kind and listed by node. `guided` (the default) profiles
 //! the batch-of-two denoising step, `cond` the conditioned pass alone (guidance 1, the
 //! default), `refiner` and `encoder` the once-a-window graphs. The first line also gives the
-//! time a run takes with profiling off.
+//! time a run takes with profiling off. `PAMD_PROFILE_SHOW=OP` prints the optimised nodes
+//! whose operator name contains OP with their details (for `OptMatMul`, the kernel tract
+//! picked); `PAMD_PROFILE_TOP=N` lists N nodes instead of 25.
 //!
 //!     cargo run --release -p pamd --example profile_graph -- [MODEL_DIR] [RUNS] [guided|cond|refiner|encoder]
 
@@ -43,9 +45,9 @@ fn main() -> TractResult<()> {
         model.set_input_fact(i, f32::fact(shape).into())?;
     }
     let typed = model.into_optimized()?;
-    if std::env::var_os("PAMD_PROFILE_SHOW").is_some() {
+    if let Ok(pattern) = std::env::var("PAMD_PROFILE_SHOW") {
         for node in typed.nodes() {
-            if node.op().name().contains("Softmax") {
+            if node.op().name().contains(pattern.as_str()) {
                 println!(
                     "{} {:?} out {:?}",
                     node.name,
@@ -121,8 +123,12 @@ fn main() -> TractResult<()> {
     }
     let mut nodes: Vec<_> = by_node.into_values().collect();
     nodes.sort_by_key(|(_, _, d)| std::cmp::Reverse(*d));
+    let top = std::env::var("PAMD_PROFILE_TOP")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(25);
     println!("\nslowest nodes");
-    for (op, name, d) in nodes.iter().take(25) {
+    for (op, name, d) in nodes.iter().take(top) {
         println!(
             "{:>8.3} ms  {op:<20} {name}",
             d.as_secs_f64() * 1e3 / runs as f64

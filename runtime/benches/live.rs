@@ -18,7 +18,11 @@
 //! Definitions (see the live pipeline, `pamd::live::pipeline`):
 //! - headroom: hop seconds of new dance (2.5 s) ÷ wall time of the window that made them,
 //!   for every window after the first; "model" times the sampler alone, "stage" adds the
-//!   plausibility monitor and retargeting (the generation thread's own counter).
+//!   plausibility monitor and retargeting (the generation thread's own counter). "on-CPU"
+//!   divides by the time the kernel ran the generation thread in that window instead
+//!   (`/proc/thread-self/schedstat`): the model's own cost, without the waits. The slowest
+//!   window's wall time is split into that, its run-queue wait behind this machine's other
+//!   threads, and the host's stolen time (`/proc/stat`, summed over all CPUs).
 //! - latency: the song is silence then, at `EVENT_S`, the groove; the event's time is when
 //!   its first sample left the source. The first window conditioned on it is the first
 //!   whose feature rows differ from silence; its first new frame played is the first servo
@@ -74,8 +78,50 @@ const EVENT_S: f64 = 6.1;
 /// One window the model made, as the wrapper saw it.
 struct Call {
     spent: Duration,
+    /// Where the window's wall time went, where the kernel reports it.
+    sched: Option<Sched>,
     /// Some feature row differs from the first (silence) one.
     heard_music: bool,
+}
+
+/// A thread's scheduler counters (`/proc/thread-self/schedstat`, nanoseconds) and the host's
+/// stolen time (`/proc/stat`, all CPUs): a slow window's wall time splits into the thread's
+/// own work, its wait behind other threads of this machine, and the hypervisor's share.
+#[derive(Clone, Copy)]
+struct Sched {
+    on_cpu: Duration,
+    run_queue: Duration,
+    steal: Duration,
+}
+
+impl Sched {
+    fn now() -> Option<Sched> {
+        let thread = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+        let mut ns = thread.split_whitespace().map(|v| v.parse::<u64>().ok());
+        let (on_cpu, run_queue) = (ns.next()??, ns.next()??);
+        let stat = std::fs::read_to_string("/proc/stat").ok()?;
+        // cpu user nice system idle iowait irq softirq steal ...: USER_HZ ticks (10 ms).
+        let steal: u64 = stat
+            .lines()
+            .next()?
+            .split_whitespace()
+            .nth(8)?
+            .parse()
+            .ok()?;
+        Some(Sched {
+            on_cpu: Duration::from_nanos(on_cpu),
+            run_queue: Duration::from_nanos(run_queue),
+            steal: Duration::from_millis(steal * 10),
+        })
+    }
+
+    fn since(self, earlier: Sched) -> Sched {
+        Sched {
+            on_cpu: self.on_cpu.saturating_sub(earlier.on_cpu),
+            run_queue: self.run_queue.saturating_sub(earlier.run_queue),
+            steal: self.steal.saturating_sub(earlier.steal),
+        }
+    }
 }
 
 /// The model, timing each window and noting whether it was conditioned on music yet.
@@ -94,14 +140,22 @@ impl WindowGenerator for Timed {
         features: &[FeatureRow],
         keep: &[Pose],
     ) -> Result<Vec<Pose>, GenerateError> {
+        let sched_began = Sched::now();
         let began = Instant::now();
         let out = self.inner.generate(features, keep);
         let spent = began.elapsed();
+        let sched = Sched::now()
+            .zip(sched_began)
+            .map(|(now, began)| now.since(began));
         // The onset envelope: zero through digital silence, where MFCC and chroma still move
         // while the streaming extractor warms up (which had flagged the first window).
         let heard_music = features.iter().any(|r| r[ONSET.start] > ONSET_HEARD);
         if let Ok(mut c) = self.calls.lock() {
-            c.push(Call { spent, heard_music });
+            c.push(Call {
+                spent,
+                sched,
+                heard_music,
+            });
         }
         out
     }
@@ -483,6 +537,41 @@ fn headroom(run: &LiveRun) -> (f64, f64, f64, f64) {
     (mean(&model), min(&model), mean(&stage), min(&stage))
 }
 
+/// Headroom by the generation thread's own CPU time (mean, min), and the slowest window's
+/// wall time split as `Sched` splits it: "wall / on-CPU / run queue / steal ms".
+fn cpu_headroom(run: &LiveRun) -> (String, String) {
+    let hops: Vec<(&Call, Sched)> = run
+        .calls
+        .iter()
+        .skip(1)
+        .filter_map(|c| Some((c, c.sched?)))
+        .collect();
+    if hops.is_empty() {
+        return ("-".into(), "-".into());
+    }
+    let on_cpu: Vec<f64> = hops
+        .iter()
+        .map(|(_, s)| run.hop_s / s.on_cpu.as_secs_f64().max(1e-6))
+        .collect();
+    let mean = on_cpu.iter().sum::<f64>() / on_cpu.len() as f64;
+    let min = on_cpu.iter().copied().fold(f64::INFINITY, f64::min);
+    let ms = |d: Duration| d.as_secs_f64() * 1e3;
+    let slowest = hops
+        .iter()
+        .max_by_key(|(c, _)| c.spent)
+        .map(|(c, s)| {
+            format!(
+                "{:.0} / {:.0} / {:.0} / {:.0}",
+                ms(c.spent),
+                ms(s.on_cpu),
+                ms(s.run_queue),
+                ms(s.steal)
+            )
+        })
+        .unwrap_or_default();
+    (format!("{mean:.1}× / {min:.1}×"), slowest)
+}
+
 fn bas(b: Option<&BeatAlignment>) -> String {
     b.map_or("-".into(), |b| format!("{:.3} ({:.3})", b.score, b.chance))
 }
@@ -563,9 +652,9 @@ fn main() {
     );
     println!();
     println!(
-        "| song | mode | hops | headroom model mean/min | headroom stage mean/min | jitter p50/p99/max µs | held (after first frame) | start gap s | BAS robot (chance) | BAS gen (chance) | offline BAS gen (chance) | offline BAS robot (chance) | robot ratio | gen ratio |"
+        "| song | mode | hops | headroom model mean/min | headroom stage mean/min | model on-CPU mean/min | slowest hop: wall / on-CPU / run queue / steal ms | jitter p50/p99/max µs | held (after first frame) | start gap s | BAS robot (chance) | BAS gen (chance) | offline BAS gen (chance) | offline BAS robot (chance) | robot ratio | gen ratio |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let latency_only = std::env::args().any(|a| a == "latency");
     for song in songs.iter().filter(|_| !latency_only) {
         let off = match offline(&dir, song) {
@@ -584,13 +673,14 @@ fn main() {
                 }
             };
             let (mm, mn, sm, sn) = headroom(&run);
+            let (cpu, slowest) = cpu_headroom(&run);
             let ratio = |live: &Option<BeatAlignment>, offline: &BeatAlignment| {
                 live.as_ref().map_or("-".into(), |l| {
                     format!("{:.0}%", 100.0 * l.score / offline.score)
                 })
             };
             println!(
-                "| {} | {mode:?} | {} | {mm:.1}× / {mn:.1}× | {sm:.1}× / {sn:.1}× | {:.0} / {:.0} / {:.0} | {} ({}) | {:.2} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {mode:?} | {} | {mm:.1}× / {mn:.1}× | {sm:.1}× / {sn:.1}× | {cpu} | {slowest} | {:.0} / {:.0} / {:.0} | {} ({}) | {:.2} | {} | {} | {} | {} | {} | {} |",
                 song.name,
                 run.calls.len().saturating_sub(1),
                 run.report.wake_late_us.p50,

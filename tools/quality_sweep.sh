@@ -2,8 +2,9 @@
 # Quality of the shipped model's sampling settings on the held-out songs (models/split.toml),
 # through the runtime: `pamd generate` (first 60 s, one thread) then `pamd eval`; prints the
 # mean BAS, its chance level, beat-phase locking of the kinematic beats and of the pelvis's
-# lowest points (strength and its chance level), PFC, pelvis flips (one-frame heading snaps,
-# summed over the songs), diversity and the share of frames past
+# lowest points (strength and its chance level), PFC (and before its scaling by the root's
+# peak acceleration), the root's rms acceleration (and its share above 10 Hz), pelvis flips
+# (one-frame heading snaps, summed over the songs), diversity and the share of frames past
 # the pose prior's threshold for each setting. The setting `truth` scores the recorded dances;
 # generated settings get `pamd generate`'s beat sync unless they say `--no-beat-sync`.
 #     cargo build --release -p pamd
@@ -21,8 +22,8 @@ songs=$(sed -n 's/^heldout = \[\(.*\)\]/\1/p' "$root/models/split.toml" | tr -d 
 [ -x "$pamd" ] || { echo "no pamd at $pamd (cargo build --release -p pamd)" >&2; exit 1; }
 [ -d "$data" ] || { echo "no dance-with-melody data at $data" >&2; exit 1; }
 mkdir -p "$out"
-echo "| setting | BAS | chance | BAS - chance | kinematic lock (chance) | pelvis lock (chance) | PFC | pelvis flips | diversity m | frames past the prior's threshold |"
-echo "|---|---|---|---|---|---|---|---|---|---|"
+echo "| setting | BAS | chance | BAS - chance | kinematic lock (chance) | pelvis lock (chance) | PFC | PFC unscaled | root accel rms m/s² (above 10 Hz) | pelvis flips | diversity m | frames past the prior's threshold |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
 for setting in "${settings[@]}"; do
   tag=$(echo "$setting" | tr -d ' -')
   for s in $songs; do
@@ -43,7 +44,8 @@ bas, chance = mean(lambda r: r["bas"]), mean(lambda r: r["bas_chance"])
 past = mean(lambda r: r["plausibility"]["past_threshold"] / r["plausibility"]["frames"])
 lock = lambda k, f: mean(lambda r: (r["phase_lock"][k] or {f: 0.0})[f])
 locks = " | ".join(f"{lock(k, 'strength'):.3f} ({lock(k, 'chance'):.3f})" for k in ("kinematic", "pelvis"))
+root = f"{mean(lambda r: r['root_accel_rms_m_s2']):.2f} ({100 * mean(lambda r: r['root_accel_above_10hz']):.0f}%)"
 print(f"| {setting} | {bas:.3f} | {chance:.3f} | {bas - chance:+.3f} | {locks} | {mean(lambda r: r['pfc']):.3f} "
-      f"| {sum(len(r['pelvis_flips']) for r in rows)} | {mean(lambda r: r['diversity_m']):.3f} | {100 * past:.1f}% |")
+      f"| {mean(lambda r: r['pfc_unscaled']):.3f} | {root} | {sum(len(r['pelvis_flips']) for r in rows)} | {mean(lambda r: r['diversity_m']):.3f} | {100 * past:.1f}% |")
 PY
 done

@@ -220,6 +220,19 @@ fn print_dance(args: &EvalArgs, song: &Path, r: &DanceReport, trimmed: bool) {
         opt(r.pfc, 3, "- (under 3 frames)")
     );
     println!(
+        "  unscaled    {}   (the same before dividing by the root's peak acceleration)",
+        opt(r.pfc_unscaled, 3, "- (under 3 frames)")
+    );
+    match &r.root_jitter {
+        Some(j) => println!(
+            "root accel    {:.2} m/s² rms, {:.0}% of it above {:.0} Hz (jitter)",
+            j.rms_m_s2,
+            100.0 * j.above_jitter_hz,
+            crate::eval::root_jitter::JITTER_HZ
+        ),
+        None => println!("root accel    - (under 3 frames, or a still root)"),
+    }
+    println!(
         "pelvis flips  {}   (frames whose heading turned over {:.0}° since the frame before)",
         r.pelvis_flips.len(),
         crate::units::Degrees::from(crate::eval::pelvis_flips::FLIP).0
@@ -253,6 +266,9 @@ fn dance_json(args: &EvalArgs, song: &Path, r: &DanceReport) -> serde_json::Valu
             "pelvis": r.pelvis_lock.map(lock_json),
         },
         "pfc": r.pfc,
+        "pfc_unscaled": r.pfc_unscaled,
+        "root_accel_rms_m_s2": r.root_jitter.map(|j| j.rms_m_s2),
+        "root_accel_above_10hz": r.root_jitter.map(|j| j.above_jitter_hz),
         "pelvis_flips": r.pelvis_flips,
         "diversity_m": r.diversity,
         "plausibility": r.plausibility.map(|p| json!({

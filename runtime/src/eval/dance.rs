@@ -5,9 +5,10 @@ use super::bas::{BeatAlignment, beat_alignment};
 use super::diversity::window_diversity;
 use super::error::EvalError;
 use super::pelvis_flips::{FLIP, pelvis_flips};
-use super::pfc::pfc;
+use super::pfc::{pfc, pfc_unscaled};
 use super::phase_lock::{PhaseLocking, pelvis_bottoms, phase_locking};
 use super::plausibility::{Plausibility, PoseScorer, summarise};
+use super::root_jitter::{RootJitter, root_jitter};
 use crate::features::{BEAT, Extractor, SAMPLE_RATE};
 use crate::motion::skeleton::JOINTS;
 use crate::motion::{Fps, Motion, fk, resample};
@@ -27,6 +28,10 @@ pub struct DanceReport {
     pub beats: BeatAlignment,
     /// EDGE's PFC (× 10⁴); `None` under three frames.
     pub pfc: Option<f64>,
+    /// PFC before the scaling by the root's peak acceleration.
+    pub pfc_unscaled: Option<f64>,
+    /// The root's rms acceleration and its share above 10 Hz.
+    pub root_jitter: Option<RootJitter>,
     /// Frames whose heading snapped more than [`FLIP`] from the frame before.
     pub pelvis_flips: Vec<usize>,
     /// Diversity over the dance's 5 s windows, metres; `None` under two windows.
@@ -103,6 +108,8 @@ pub fn evaluate(
         pelvis_lock: phase_locking(&pelvis_bottoms(&pos), &beats),
         beats: alignment,
         pfc: pfc(&pos),
+        pfc_unscaled: pfc_unscaled(&pos),
+        root_jitter: root_jitter(&pos),
         pelvis_flips: pelvis_flips(&motion.poses, FLIP),
         diversity: window_diversity(&pos),
         plausibility,

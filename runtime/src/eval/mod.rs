@@ -1,7 +1,8 @@
 //! Quality of a dance and of its playback, for `pamd eval` and live mode's monitor.
 //!
 //! One file a metric: [`bas`] (beat alignment and its chance level), [`pfc`] (EDGE's foot
-//! contact), [`pelvis_flips`] (one-frame snaps of the body's heading), [`diversity`],
+//! contact), [`root_jitter`] (how hard and how fast the root accelerates), [`pelvis_flips`]
+//! (one-frame snaps of the body's heading), [`diversity`],
 //! [`plausibility`] (the pose prior's distances), [`tracking`] (a
 //! robot recording against its limits and goals), [`robot_beats`] (BAS of what the robot
 //! did), [`phase_lock`] (where in the beat the dance's events fall); [`dance`] runs them all
@@ -18,6 +19,7 @@ pub mod pfc;
 pub mod phase_lock;
 pub mod plausibility;
 pub mod robot_beats;
+pub mod root_jitter;
 pub mod tracking;
 
 pub use dance::{DanceReport, evaluate, song_beats};

@@ -21,6 +21,17 @@ pub fn pfc(positions: &[[Vec3; JOINTS]]) -> Option<f64> {
     Some(total / terms.len() as f64 * 1e4)
 }
 
+/// PFC without the scaling by the root's peak acceleration: the mean of
+/// [`ContactTerm::skate`] × 10⁴, in (m/frame)² · m/s². One jolt of the root lowers PFC over the
+/// whole dance; it does not move this.
+pub fn pfc_unscaled(positions: &[[Vec3; JOINTS]]) -> Option<f64> {
+    let terms = contact_terms(positions);
+    if terms.is_empty() {
+        return None;
+    }
+    Some(terms.iter().map(ContactTerm::skate).sum::<f64>() / terms.len() as f64 * 1e4)
+}
+
 /// PFC's integrand at one frame, before the root's acceleration is scaled by its peak.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactTerm {
@@ -100,5 +111,28 @@ mod tests {
         };
         assert!(pfc(&frames(0.001)).expect("frames") > 0.0);
         assert_eq!(pfc(&frames(-0.001)), Some(0.0));
+    }
+
+    #[test]
+    fn a_jolt_of_the_root_over_planted_feet_lowers_pfc_and_not_its_unscaled_form() {
+        // The body speeds up along x; the feet stay at the origin for the first ten frames,
+        // then slide with it.
+        let plain: Vec<[Vec3; JOINTS]> = (0..30)
+            .map(|i| {
+                let x = 0.001 * (i * i) as f32;
+                let mut f = [Vec3::new(x, 0.0, 0.0); JOINTS];
+                if i < 10 {
+                    for k in FEET {
+                        f[k] = Vec3::ZERO;
+                    }
+                }
+                f
+            })
+            .collect();
+        let mut jolted = plain.clone();
+        jolted[4][0].x += 0.05;
+        assert!(pfc(&jolted).expect("frames") < 0.5 * pfc(&plain).expect("frames"));
+        assert_eq!(pfc_unscaled(&jolted), pfc_unscaled(&plain));
+        assert!(pfc_unscaled(&plain).expect("frames") > 0.0);
     }
 }

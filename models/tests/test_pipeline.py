@@ -257,3 +257,48 @@ def test_beat_dip_is_under_one_only_where_the_motion_slows_on_the_beat():
     # Standing still (a tremor of 0.01 mm) is no cheaper than ignoring the beat.
     tremor = 1e-5 * torch.randn((1, n, 1, 3), generator=torch.Generator().manual_seed(0), dtype=torch.float64)
     assert beat_dip(tremor, beats) > 0.9
+
+
+def test_refiner_tune_changes_the_refiner_only_and_reuses_its_samples(tmp_path):
+    env, py = trained_tiny(tmp_path)
+    import torch
+    ckpt = tmp_path / "cache" / "ckpt" / "tiny.pt"
+    out = tmp_path / "tuned.pt"
+    args = [py, "-m", "pamd.refine", "--config", "tiny", "--ckpt", str(ckpt), "--out", str(out),
+            "--windows", "4", "--steps", "3", "--batch", "2"]
+    first = subprocess.run(args, cwd=HERE, env=env, check=True, capture_output=True, text=True)
+    assert "sampled 4/4 windows" in first.stdout and out.with_suffix(".bank.pt").exists()
+    again = subprocess.run(args, cwd=HERE, env=env, check=True, capture_output=True, text=True)
+    assert "samples from" in again.stdout and "sampled" not in again.stdout
+    before = torch.load(ckpt, map_location="cpu", weights_only=False)
+    after = torch.load(out, map_location="cpu", weights_only=False)
+    for key in ("models", "ema"):
+        changed = {k for k in before[key] if not torch.equal(before[key][k], after[key][k])}
+        assert changed and all(k.startswith("refiner.") for k in changed), (key, changed)
+    record = after["state"]["refiner_tune"]
+    assert record["steps"] == 3 and record["windows"] == 4 and "pfc" in record["after"]["refined"]
+
+
+def test_refine_loss_holds_a_foot_in_contact_still_and_leaves_a_lifted_one_free():
+    import torch
+    from pamd.configs import CONFIGS
+    from pamd.refine import refine_loss
+    from pamd.train import Models
+    lo, hi = np.full(151, -2.0, np.float32), np.full(151, 2.0, np.float32)
+    m = Models(CONFIGS["tiny"], lo, hi, np.zeros(35, np.float32), np.ones(35, np.float32))
+    metric = torch.zeros(1, 150, 151)
+    metric[..., 7:] = torch.tensor([1.0, 0, 0, 0, 1, 0]).repeat(24)
+    metric[..., 4] = torch.linspace(0, 1, 150)  # the root, and both feet with it, slide 1 m
+    sliding = m.normaliser.norm(metric)
+    _, lifted = refine_loss(m, sliding, 10.0)  # contacts 0: nothing is held
+    metric[..., :4] = 1.0
+    _, planted = refine_loss(m, m.normaliser.norm(metric), 10.0)
+    metric[..., 4] = 0.0
+    _, still = refine_loss(m, m.normaliser.norm(metric), 10.0)
+    metric[..., 4] = torch.linspace(0, 1, 150) ** 2
+    _, speeding = refine_loss(m, m.normaliser.norm(metric), 10.0)
+    # The refiner's last layer starts at zero: it returns its input, so only the foot terms move.
+    assert lifted["stay"] == 0 and lifted["skate"] == 0
+    assert planted["skate"] > 1e-5 and still["skate"] < 1e-12
+    # PFC's integrand needs the body to accelerate as well as the feet to slide.
+    assert planted["pfc"] < 1e-4 and speeding["pfc"] > 1e-3

@@ -12,8 +12,8 @@ the refiner moved the joints).
         [--w-pfc 0]
 
 The bank of samples is cached (`--bank`, default beside the output: `OUT.bank.pt`), so a rerun
-with other loss weights does not sample again. The output checkpoint is the input one with the refiner's weights
-replaced (in the weights' average too, which export reads).
+with other loss weights does not sample again. The output checkpoint is the input one with the
+refiner's weights replaced (in the weights' average too, which export reads).
 """
 
 import argparse

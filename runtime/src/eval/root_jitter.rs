@@ -45,7 +45,9 @@ pub fn root_jitter(positions: &[[Vec3; JOINTS]]) -> Option<RootJitter> {
         let mut signal: Vec<f64> = accel.iter().map(|a| f64::from(a[axis])).collect();
         fft.process(&mut signal, &mut spectrum).ok()?;
         for (k, c) in spectrum.iter().enumerate() {
-            let energy = c.norm_sqr();
+            // The one-sided spectrum: every bin but 0 and n/2 stands for two.
+            let both_sides = if k == 0 || 2 * k == n { 1.0 } else { 2.0 };
+            let energy = both_sides * c.norm_sqr();
             total += energy;
             if k as f64 * FPS / n as f64 >= JITTER_HZ {
                 high += energy;

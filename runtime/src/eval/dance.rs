@@ -5,7 +5,7 @@ use super::bas::{BeatAlignment, beat_alignment};
 use super::diversity::window_diversity;
 use super::error::EvalError;
 use super::pelvis_flips::{FLIP, pelvis_flips};
-use super::pfc::{pfc, pfc_unscaled};
+use super::pfc::pfc_and_unscaled;
 use super::phase_lock::{PhaseLocking, pelvis_bottoms, phase_locking};
 use super::plausibility::{Plausibility, PoseScorer, summarise};
 use super::root_jitter::{RootJitter, root_jitter};
@@ -102,13 +102,14 @@ pub fn evaluate(
         None => None,
     };
     let alignment = beat_alignment(&pos, &beats, CHANCE_SEED);
+    let (pfc, pfc_unscaled) = pfc_and_unscaled(&pos).unzip();
     Ok(DanceReport {
         frames,
         kinematic_lock: phase_locking(&alignment.motion_beats, &beats),
         pelvis_lock: phase_locking(&pelvis_bottoms(&pos), &beats),
         beats: alignment,
-        pfc: pfc(&pos),
-        pfc_unscaled: pfc_unscaled(&pos),
+        pfc,
+        pfc_unscaled,
         root_jitter: root_jitter(&pos),
         pelvis_flips: pelvis_flips(&motion.poses, FLIP),
         diversity: window_diversity(&pos),

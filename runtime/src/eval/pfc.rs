@@ -11,25 +11,21 @@ const FEET: [usize; 4] = [7, 10, 8, 11];
 
 /// PFC of joint positions (z-up world, metres, 30 fps); `None` under three frames.
 pub fn pfc(positions: &[[Vec3; JOINTS]]) -> Option<f64> {
+    pfc_and_unscaled(positions).map(|(pfc, _)| pfc)
+}
+
+/// PFC, and PFC without the scaling by the root's peak acceleration: the mean of
+/// [`ContactTerm::skate`] × 10⁴, in (m/frame)² · m/s². One jolt of the root lowers PFC over the
+/// whole dance; it does not move the unscaled form. `None` under three frames.
+pub fn pfc_and_unscaled(positions: &[[Vec3; JOINTS]]) -> Option<(f64, f64)> {
     let terms = contact_terms(positions);
     if terms.is_empty() {
         return None;
     }
     let peak = terms.iter().map(|t| t.root_accel).fold(0.0, f64::max);
     let scale = if peak > 0.0 { peak } else { 1.0 };
-    let total: f64 = terms.iter().map(|t| t.skate() / scale).sum();
-    Some(total / terms.len() as f64 * 1e4)
-}
-
-/// PFC without the scaling by the root's peak acceleration: the mean of
-/// [`ContactTerm::skate`] × 10⁴, in (m/frame)² · m/s². One jolt of the root lowers PFC over the
-/// whole dance; it does not move this.
-pub fn pfc_unscaled(positions: &[[Vec3; JOINTS]]) -> Option<f64> {
-    let terms = contact_terms(positions);
-    if terms.is_empty() {
-        return None;
-    }
-    Some(terms.iter().map(ContactTerm::skate).sum::<f64>() / terms.len() as f64 * 1e4)
+    let unscaled = terms.iter().map(ContactTerm::skate).sum::<f64>() / terms.len() as f64 * 1e4;
+    Some((unscaled / scale, unscaled))
 }
 
 /// PFC's integrand at one frame, before the root's acceleration is scaled by its peak.
@@ -131,8 +127,10 @@ mod tests {
             .collect();
         let mut jolted = plain.clone();
         jolted[4][0].x += 0.05;
-        assert!(pfc(&jolted).expect("frames") < 0.5 * pfc(&plain).expect("frames"));
-        assert_eq!(pfc_unscaled(&jolted), pfc_unscaled(&plain));
-        assert!(pfc_unscaled(&plain).expect("frames") > 0.0);
+        let (pfc_jolted, unscaled_jolted) = pfc_and_unscaled(&jolted).expect("frames");
+        let (pfc_plain, unscaled_plain) = pfc_and_unscaled(&plain).expect("frames");
+        assert!(pfc_jolted < 0.5 * pfc_plain);
+        assert_eq!(unscaled_jolted, unscaled_plain);
+        assert!(unscaled_plain > 0.0);
     }
 }

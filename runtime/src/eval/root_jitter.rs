@@ -4,13 +4,14 @@
 //! 30 fps. Read beside PFC, which divides by the root's peak acceleration: jitter raises that
 //! peak and so lowers PFC without planting a foot.
 
+use crate::motion::Fps;
 use crate::motion::skeleton::JOINTS;
 use glam::Vec3;
 use realfft::RealFftPlanner;
 
 /// Where jitter begins: the top third of a 30 fps spectrum.
 pub const JITTER_HZ: f64 = 10.0;
-const FPS: f64 = 30.0;
+const FPS: f64 = Fps::CONTRACT.get();
 
 /// The root's acceleration over a dance.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -31,7 +31,7 @@ impl Fps {
     }
 
     /// Frames per second.
-    pub fn get(self) -> f64 {
+    pub const fn get(self) -> f64 {
         self.0
     }
 

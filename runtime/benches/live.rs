@@ -532,9 +532,15 @@ fn headroom(run: &LiveRun) -> (f64, f64, f64, f64) {
         .filter(|&&us| us > 0)
         .map(|&us| run.hop_s / (us as f64 * 1e-6))
         .collect();
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-    let min = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
-    (mean(&model), min(&model), mean(&stage), min(&stage))
+    let (model_mean, model_min) = mean_min(&model);
+    let (stage_mean, stage_min) = mean_min(&stage);
+    (model_mean, model_min, stage_mean, stage_min)
+}
+
+/// Mean and minimum of per-hop headrooms.
+fn mean_min(v: &[f64]) -> (f64, f64) {
+    let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
+    (mean, v.iter().copied().fold(f64::INFINITY, f64::min))
 }
 
 /// Headroom by the generation thread's own CPU time (mean, min), and the slowest window's
@@ -553,8 +559,7 @@ fn cpu_headroom(run: &LiveRun) -> (String, String) {
         .iter()
         .map(|(_, s)| run.hop_s / s.on_cpu.as_secs_f64().max(1e-6))
         .collect();
-    let mean = on_cpu.iter().sum::<f64>() / on_cpu.len() as f64;
-    let min = on_cpu.iter().copied().fold(f64::INFINITY, f64::min);
+    let (mean, min) = mean_min(&on_cpu);
     let ms = |d: Duration| d.as_secs_f64() * 1e3;
     let slowest = hops
         .iter()

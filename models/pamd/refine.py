@@ -31,7 +31,7 @@ from .diffusion import alphas_cumprod, sample
 from .evaluate import scores
 from .export import load
 from .skeleton import FEET, frame_positions
-from .train import standing_frames
+from .train import root_acceleration, standing_frames
 
 
 def sample_bank(m, xs, fs, height, steps, w, ac, seed, batch=32):
@@ -49,15 +49,14 @@ def sample_bank(m, xs, fs, height, steps, w, ac, seed, batch=32):
     return torch.cat(out)
 
 
-def pfc_integrand(feet_from, root_from):
+def pfc_integrand(positions, frames):
     """PFC's integrand per frame, unscaled (EDGE's, as `evaluate.pfc` before its division by
-    the peak): the slower horizontal speed of each foot's ankle and toe in `feet_from`, times
-    each other, times the acceleration of the root in `root_from` (joint positions, B,N,24,3;
-    m/s and m/s², the upward part of the acceleration clamped at zero)."""
-    v = (feet_from[:, 2:, FEET, :2] - feet_from[:, 1:-1, FEET, :2]).norm(dim=-1) * data.FPS
+    the peak): the slower horizontal speed of each foot's ankle and toe in `positions` (joint
+    positions, B,N,24,3), times each other, times the acceleration of the root of `frames`
+    (metric, B,N,151); m/s and m/s², the upward part of the acceleration clamped at zero."""
+    v = (positions[:, 2:, FEET, :2] - positions[:, 1:-1, FEET, :2]).norm(dim=-1) * data.FPS
     left, right = v[..., [0, 2]].amin(-1), v[..., [1, 3]].amin(-1)
-    r = root_from[:, :, 0]
-    a = (r[:, 2:] - 2 * r[:, 1:-1] + r[:, :-2]) * data.FPS ** 2
+    a = root_acceleration(frames)
     a = torch.cat([a[..., :2], a[..., 2:].clamp(min=0)], dim=-1).norm(dim=-1)
     return left * right * a
 
@@ -72,7 +71,7 @@ def refine_loss(m, x, w_skate, w_pfc=0.0):
     rv = rj[:, 1:, FEET] - rj[:, :-1, FEET]
     contact = (xm[:, :-1, :4] > 0.5).float()[..., None]
     terms = {"stay": F.mse_loss(ref, x), "stay_fk": F.mse_loss(rj, xj),
-             "skate": (rv * contact).pow(2).mean(), "pfc": pfc_integrand(rj, xj).mean()}
+             "skate": (rv * contact).pow(2).mean(), "pfc": pfc_integrand(rj, xm).mean()}
     total = terms["stay"] + terms["stay_fk"] + w_skate * terms["skate"] + w_pfc * terms["pfc"]
     return total, terms
 
@@ -84,9 +83,10 @@ def held_out_scores(m, x, beats, names):
     with torch.no_grad():
         raw = m.normaliser.denorm(x)
         ref = m.normaliser.denorm(m.refiner(x))
-        moved = (frame_positions(ref) - frame_positions(raw)).norm(dim=-1).mean()
-        unscaled = {k: float(pfc_integrand(j, j).mean()) for k, j in
-                    (("refined", frame_positions(ref)), ("without_mrfc", frame_positions(raw)))}
+        raw_j, ref_j = frame_positions(raw), frame_positions(ref)
+        moved = (ref_j - raw_j).norm(dim=-1).mean()
+        unscaled = {"refined": float(pfc_integrand(ref_j, ref).mean()),
+                    "without_mrfc": float(pfc_integrand(raw_j, raw).mean())}
     return {"refined": scores(list(ref.numpy()), beats, names),
             "without_mrfc": scores(list(raw.numpy()), beats, names),
             "pfc_unscaled": unscaled, "moved_cm": float(100 * moved)}

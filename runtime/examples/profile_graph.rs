@@ -4,7 +4,8 @@
 //! default), `refiner` and `encoder` the once-a-window graphs. The first line also gives the
 //! time a run takes with profiling off. `PAMD_PROFILE_SHOW=OP` prints the optimised nodes
 //! whose operator name contains OP with their details (for `OptMatMul`, the kernel tract
-//! picked); `PAMD_PROFILE_TOP=N` lists N nodes instead of 25.
+//! picked); `PAMD_PROFILE_TOP=N` lists N nodes instead of 25. The second line is the
+//! spread of the plain runs, alone and summed ten at a time as a live window's steps are.
 //!
 //!     cargo run --release -p pamd --example profile_graph -- [MODEL_DIR] [RUNS] [guided|cond|refiner|encoder]
 
@@ -78,11 +79,14 @@ fn main() -> TractResult<()> {
     for _ in 0..5 {
         state.run(inputs()?)?;
     }
-    let start = Instant::now();
+    let mut plain_runs = Vec::with_capacity(runs);
     for _ in 0..runs {
-        state.run(inputs()?)?;
+        let input = inputs()?;
+        let start = Instant::now();
+        state.run(input)?;
+        plain_runs.push(start.elapsed());
     }
-    let plain = start.elapsed() / runs as u32;
+    let plain = plain_runs.iter().sum::<Duration>() / runs as u32;
     let mut by_node: HashMap<usize, (String, String, Duration)> = HashMap::new();
     let start = Instant::now();
     for _ in 0..runs {
@@ -114,6 +118,7 @@ fn main() -> TractResult<()> {
         plain.as_secs_f64() * 1e3,
         per_run.as_secs_f64() * 1e3
     );
+    println!("{}", spread(&plain_runs));
     println!("{:<28} {:>6} {:>10}", "operator", "nodes", "ms/run");
     for (op, (n, d)) in &ops {
         println!(
@@ -135,4 +140,32 @@ fn main() -> TractResult<()> {
         );
     }
     Ok(())
+}
+
+/// The spread of the runs with profiling off, and of their sums over ten runs (a live
+/// window's denoising steps): how much slower the slowest window is than the mean with
+/// nothing else in the way.
+fn spread(runs: &[Duration]) -> String {
+    let ms = |d: Duration| d.as_secs_f64() * 1e3;
+    let mut sorted: Vec<f64> = runs.iter().map(|&d| ms(d)).collect();
+    sorted.sort_by(f64::total_cmp);
+    let at = |q: f64| sorted[((sorted.len() - 1) as f64 * q).round() as usize];
+    let mut line = format!(
+        "runs ms: p50 {:.2}, p90 {:.2}, p99 {:.2}, max {:.2}",
+        at(0.5),
+        at(0.9),
+        at(0.99),
+        at(1.0)
+    );
+    let tens: Vec<f64> = runs.chunks_exact(10).map(|c| ms(c.iter().sum())).collect();
+    if tens.len() >= 2 {
+        let mean = tens.iter().sum::<f64>() / tens.len() as f64;
+        let max = tens.iter().copied().fold(0.0, f64::max);
+        line += &format!(
+            "; {} sums of 10 runs: mean {mean:.1}, max {max:.1} ({:.2}x the mean)",
+            tens.len(),
+            max / mean
+        );
+    }
+    line
 }

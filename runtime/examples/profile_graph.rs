@@ -19,6 +19,7 @@ fn main() -> TractResult<()> {
     let mut args = std::env::args().skip(1);
     let dir = PathBuf::from(args.next().unwrap_or_else(|| "models/small".into()));
     let runs: usize = args.next().map_or(Ok(50), |s| s.parse())?;
+    anyhow::ensure!(runs > 0, "RUNS: at least one run");
     let (file, spec) = {
         let manifest = pamd::model::Manifest::load(&dir)?;
         match args.next().as_deref() {

@@ -21,7 +21,7 @@ use pamd::motion::io::{LoadOptions, load};
 const PAMD: &str = env!("CARGO_BIN_EXE_pamd");
 const DEFAULT_RUNNER: &str = "qemu-aarch64 -L /usr/aarch64-linux-gnu";
 /// Largest joint position difference allowed between the two machines' dances, metres.
-/// The kernels sum in other orders, and 20 steps carry the rounding on; measured 0.5 µm.
+/// The kernels sum in other orders, and 20 steps carry the rounding on; measured 0.6 µm.
 const TOLERANCE_M: f32 = 1e-4;
 
 fn fixture_model() -> PathBuf {

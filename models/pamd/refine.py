@@ -8,8 +8,10 @@ stays still, elsewhere the refined window stays the sample (frames and joint pos
 Held-out windows, sampled once from fixed noise, are scored before and after (PFC, BAS, how far
 the refiner moved the joints).
 
-    python -m pamd.refine --ckpt CKPT --out CKPT_OUT [--windows 2048] [--steps 2000] [--w-skate 10]
-        [--w-pfc 0]
+    python -m pamd.refine --ckpt CKPT --out CKPT_OUT [--windows 2048] [--steps 2000] [--w-skate 100]
+        [--w-smooth 300] [--w-pfc 0]
+
+The defaults are the shipped refiner's (the model card's "A smooth correction plants the feet").
 
 The bank of samples is cached (`--bank`, default beside the output: `OUT.bank.pt`), so a rerun
 with other loss weights does not sample again. The output checkpoint is the input one with the
@@ -61,18 +63,22 @@ def pfc_integrand(positions, frames):
     return left * right * a
 
 
-def refine_loss(m, x, w_skate, w_pfc=0.0):
+def refine_loss(m, x, w_skate, w_pfc=0.0, w_smooth=0.0):
     """Stay at the sample `x`, except that a foot it marks in contact does not move; with
     `w_pfc`, also PFC's integrand with the root's acceleration held as sampled, so that only
-    the feet answer for it."""
+    the feet answer for it; with `w_smooth`, the correction's second difference over time
+    (joint positions, m² a frame²), so that it plants feet by slow moves, not by shaking."""
     ref = m.refiner(x)
     xm, rm = m.normaliser.denorm(x), m.normaliser.denorm(ref)
     xj, rj = frame_positions(xm), frame_positions(rm)
     rv = rj[:, 1:, FEET] - rj[:, :-1, FEET]
     contact = (xm[:, :-1, :4] > 0.5).float()[..., None]
+    moved = rj - xj
     terms = {"stay": F.mse_loss(ref, x), "stay_fk": F.mse_loss(rj, xj),
-             "skate": (rv * contact).pow(2).mean(), "pfc": pfc_integrand(rj, xm).mean()}
-    total = terms["stay"] + terms["stay_fk"] + w_skate * terms["skate"] + w_pfc * terms["pfc"]
+             "skate": (rv * contact).pow(2).mean(), "pfc": pfc_integrand(rj, xm).mean(),
+             "smooth": (moved[:, 2:] - 2 * moved[:, 1:-1] + moved[:, :-2]).pow(2).sum(-1).mean()}
+    total = (terms["stay"] + terms["stay_fk"] + w_skate * terms["skate"] + w_pfc * terms["pfc"]
+             + w_smooth * terms["smooth"])
     return total, terms
 
 
@@ -101,8 +107,10 @@ def main():
     ap.add_argument("--steps", type=int, default=2000, help="refiner optimiser steps")
     ap.add_argument("--batch", type=int, default=32)
     ap.add_argument("--lr", type=float, default=1e-4)
-    ap.add_argument("--w-skate", type=float, default=10.0, help="weight of the contact term")
+    ap.add_argument("--w-skate", type=float, default=100.0, help="weight of the contact term")
     ap.add_argument("--w-pfc", type=float, default=0.0, help="weight of PFC's integrand")
+    ap.add_argument("--w-smooth", type=float, default=300.0,
+                    help="weight of the correction's second difference over time")
     ap.add_argument("--bank", type=Path, default=None,
                     help="the samples' cache, written if missing (default: OUT with .bank.pt)")
     ap.add_argument("--threads", type=int, default=1)
@@ -139,7 +147,7 @@ def main():
     xs = bank["train"]
     for step in range(1, a.steps + 1):
         x = xs[torch.randint(len(xs), (a.batch,), generator=gen)]
-        loss, terms = refine_loss(m, x, a.w_skate, a.w_pfc)
+        loss, terms = refine_loss(m, x, a.w_skate, a.w_pfc, a.w_smooth)
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -156,7 +164,8 @@ def main():
         if ck.get(key) is not None:
             ck[key].update(tuned)
     ck["state"]["refiner_tune"] = {"from": str(a.ckpt), "windows": len(xs), "steps": a.steps,
-                                   "lr": a.lr, "w_skate": a.w_skate, "w_pfc": a.w_pfc, "before": before, "after": after}
+                                   "lr": a.lr, "w_skate": a.w_skate, "w_pfc": a.w_pfc, "w_smooth": a.w_smooth,
+                                   "before": before, "after": after}
     torch.save(ck, a.out)
     print(f"wrote {a.out}")
 

@@ -302,3 +302,22 @@ def test_refine_loss_holds_a_foot_in_contact_still_and_leaves_a_lifted_one_free(
     assert planted["skate"] > 1e-5 and still["skate"] < 1e-12
     # PFC's integrand needs the body to accelerate as well as the feet to slide.
     assert planted["pfc"] < 1e-4 and speeding["pfc"] > 1e-3
+
+
+def test_refine_smooth_term_counts_a_shaking_correction_and_not_a_steady_one():
+    import torch
+    from pamd.configs import CONFIGS
+    from pamd.refine import refine_loss
+    from pamd.train import Models
+    lo, hi = np.full(151, -2.0, np.float32), np.full(151, 2.0, np.float32)
+    m = Models(CONFIGS["tiny"], lo, hi, np.zeros(35, np.float32), np.ones(35, np.float32))
+    metric = torch.zeros(1, 150, 151)
+    metric[..., 7:] = torch.tensor([1.0, 0, 0, 0, 1, 0]).repeat(24)
+    x = m.normaliser.norm(metric)  # a pose held still
+    with torch.no_grad():
+        m.refiner.out.bias[4:7] = 0.05  # the same shift of the root at every frame
+        _, steady = refine_loss(m, x, 10.0, w_smooth=300.0)
+        torch.nn.init.normal_(m.refiner.out.weight, std=0.05)  # a shift that varies by frame
+        _, shaking = refine_loss(m, x, 10.0, w_smooth=300.0)
+    assert steady["stay"] > 1e-5 and steady["smooth"] < 1e-12
+    assert shaking["smooth"] > 1e-4

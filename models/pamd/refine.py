@@ -4,7 +4,8 @@ Training shows the refiner the denoiser's one-step x0 at a random noise level; t
 shows it the x0 of the last DDIM step. This samples training-split windows the runtime's way
 (DDIM, the config's default steps and guidance, standing-pose token, no refiner), then trains
 the refiner with the denoiser frozen: where the sample marks a foot in contact the refined foot
-stays still, elsewhere the refined window stays the sample (frames and joint positions).
+stays still, elsewhere the refined window stays the sample (frames and joint positions), and
+the correction changes slowly over time.
 Held-out windows, sampled once from fixed noise, are scored before and after (PFC, BAS, how far
 the refiner moved the joints).
 
@@ -66,8 +67,9 @@ def pfc_integrand(positions, frames):
 def refine_loss(m, x, w_skate, w_pfc=0.0, w_smooth=0.0):
     """Stay at the sample `x`, except that a foot it marks in contact does not move; with
     `w_pfc`, also PFC's integrand with the root's acceleration held as sampled, so that only
-    the feet answer for it; with `w_smooth`, the correction's second difference over time
-    (joint positions, m² a frame²), so that it plants feet by slow moves, not by shaking."""
+    the feet answer for it; with `w_smooth`, the squared second difference over time of the
+    correction (FK joint positions, metres a frame²), so that it plants feet by slow moves,
+    not by shaking."""
     ref = m.refiner(x)
     xm, rm = m.normaliser.denorm(x), m.normaliser.denorm(ref)
     xj, rj = frame_positions(xm), frame_positions(rm)

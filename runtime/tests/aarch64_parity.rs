@@ -46,15 +46,16 @@ fn aarch64_binary() -> Option<PathBuf> {
 
 /// `pamd generate SONG` for 5 s with the fixture model, through `runner` when given.
 fn generate(program: &Path, runner: &[String], song: &Path, out: &Path) {
-    let (first, rest) = match runner.split_first() {
-        Some((emulator, args)) => (
-            PathBuf::from(emulator),
-            [args, &[program.display().to_string()]].concat(),
-        ),
-        None => (program.to_path_buf(), Vec::new()),
+    let mut command = match runner.split_first() {
+        Some((emulator, args)) => {
+            let mut command = Command::new(emulator);
+            command.args(args).arg(program);
+            command
+        }
+        None => Command::new(program),
     };
-    let output = Command::new(&first)
-        .args(rest)
+    let launcher = command.get_program().to_owned();
+    let output = command
         .arg("generate")
         .arg(song)
         .args(["--length", "5", "--seed", "3", "--model"])
@@ -62,7 +63,7 @@ fn generate(program: &Path, runner: &[String], song: &Path, out: &Path) {
         .arg("-o")
         .arg(out)
         .output()
-        .unwrap_or_else(|e| panic!("run {}: {e}", first.display()));
+        .unwrap_or_else(|e| panic!("run {launcher:?}: {e}"));
     assert!(
         output.status.success(),
         "{} generate: {}\n{}{}",

@@ -103,6 +103,10 @@ fn a_manifest_off_the_contract_names_the_field() {
         (("fps = 30", "fps = 60"), "fps: expected 30"),
         (("T = 1000", "T = 10"), "defaults.steps"),
         (("format = 1", "format = 2"), "format: expected 1"),
+        (
+            ("eta = 0.0", "sampler = \"euler\"\neta = 0.0"),
+            "sampler = \"euler\"",
+        ),
     ] {
         std::fs::write(
             dir.join("manifest.toml"),
@@ -220,6 +224,17 @@ fn bad_arguments_are_refused() {
         assert!(stderr(&out).contains(flag), "{}", stderr(&out));
         assert!(!stderr(&out).contains("panicked"), "{}", stderr(&out));
     }
+    let out = generate(&[
+        dir.join("song.wav").to_str().unwrap(),
+        "-o",
+        dir.join("d.npz").to_str().unwrap(),
+        "--solver=dpm-solver-2m",
+        "--eta=0.5",
+    ]);
+    assert!(!out.status.success());
+    let err = stderr(&out);
+    assert!(err.contains("dpm-solver-2m is deterministic"), "{err}");
+    assert!(!dir.join("d.npz").exists(), "{err}");
 }
 
 #[test]

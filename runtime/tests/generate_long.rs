@@ -78,6 +78,7 @@ fn every_step_sees_the_overlaps_tied() {
         steps: 6,
         eta: 0.0,
         clip_x0: models.manifest.schedule.x0_clamp,
+        solver: pamd::sampler::Solver::Ddim,
     };
     let schedule = models.schedule.clone();
     let mut recorder = Recorder {

@@ -60,6 +60,7 @@ fn reference_options(r: &Path, refine: bool) -> SampleOptions {
             steps: timesteps.len(),
             eta: 0.0,
             clip_x0: Some([-1.0, 1.0]),
+            solver: pamd::sampler::Solver::Ddim,
         },
         guidance: w[0],
         refine,

@@ -13,7 +13,7 @@ use crate::features::{self, Extractor};
 use crate::model::{Generation, Manifest, default_dir};
 use crate::motion::Metadata;
 use crate::motion::beat_sync::{BeatSync, WHOLE_DANCE_SKATE_WEIGHT};
-use crate::sampler::{Generator, SeededNoise, ddim_eta, guidance_weight, prepare_music};
+use crate::sampler::{Generator, SeededNoise, Solver, ddim_eta, guidance_weight, prepare_music};
 
 /// `pamd generate` arguments.
 #[derive(Debug, Args)]
@@ -32,6 +32,9 @@ pub struct GenerateArgs {
     /// DDIM eta, 0 for deterministic sampling (default: the manifest's).
     #[arg(long)]
     eta: Option<f32>,
+    /// The update between denoising steps (default: the manifest's `sampler`, else ddim).
+    #[arg(long, value_enum)]
+    solver: Option<Solver>,
     /// Noise seed: the same seed, song and model give the same dance.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -141,6 +144,12 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     if let Some(e) = args.eta {
         options.ddim.eta = e;
     }
+    if let Some(s) = args.solver {
+        options.ddim.solver = s;
+    }
+    options
+        .check()
+        .with_context(|| format!("--solver {}", options.ddim.solver.name()))?;
     options.refine = !args.no_refine;
     let bar = ProgressBar::new(options.ddim.steps as u64);
     bar.set_style(

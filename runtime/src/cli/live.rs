@@ -11,6 +11,7 @@ use crate::live::{LiveConfig, LiveMode, PlausibilityMode, PlausibilityMonitor, W
 use crate::motion::beat_sync::BeatSync;
 use crate::playback::{EndReason, Hooks, PlayConfig, PlayReport, Player, Recording};
 use crate::retarget::LegMode;
+use crate::sampler::Solver;
 use crate::units::Radians;
 use anyhow::{Context, bail};
 use clap::Args;
@@ -80,6 +81,9 @@ pub struct LiveArgs {
     /// headroom in proportion; 20 scored no better offline (models/MODEL_CARD.md).
     #[arg(long)]
     steps: Option<usize>,
+    /// The update between denoising steps (default: the model's `sampler`, else ddim).
+    #[arg(long, value_enum)]
+    solver: Option<Solver>,
     /// Classifier-free guidance weight (default: the model's). Weight 1 runs one pass a
     /// step; 2 costs twice that but left fewer implausible frames in live mode's inpainted
     /// windows (models/MODEL_CARD.md).
@@ -167,6 +171,11 @@ pub fn run(args: LiveArgs) -> anyhow::Result<()> {
         windows
             .set_steps(steps)
             .with_context(|| format!("--steps {steps}"))?;
+    }
+    if let Some(solver) = args.solver {
+        windows
+            .set_solver(solver)
+            .with_context(|| format!("--solver {}", solver.name()))?;
     }
     let monitor = monitor(
         &dir,

@@ -102,6 +102,9 @@ pub struct ScheduleSpec {
     pub prediction: String,
     /// `alpha_bar` per timestep (T floats), `.npy`.
     pub alphas_cumprod_file: PathBuf,
+    /// The sampler's update between its times: `"ddim"` (the default) or `"dpm-solver-2m"`.
+    #[serde(default)]
+    pub sampler: crate::sampler::Solver,
     /// DDIM eta the model was tuned with.
     #[serde(default)]
     pub eta: f32,

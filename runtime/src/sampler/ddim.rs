@@ -1,9 +1,11 @@
 //! DDIM sampling (Song et al. 2021) with an x0-predicting denoiser, as EDGE's `ddim_sample`:
 //! each step predicts the clean windows, recovers the noise that explains the current sample,
-//! and moves to the next time with `eta` scaling the fresh noise (0: deterministic).
+//! and moves to the next time with `eta` scaling the fresh noise (0: deterministic). The same
+//! loop takes DPM-Solver++(2M)'s update instead where the config says so ([`super::solver`]).
 
 use super::noise::NoiseSource;
 use super::schedule::{DdimStep, Schedule, Timestep};
+use super::solver::{Multistep, Scales, Solver};
 use crate::model::WindowBatch;
 
 /// Predicts the clean sample (guidance already applied) from a noisy one at a time.
@@ -37,6 +39,8 @@ pub struct DdimConfig {
     pub eta: f32,
     /// The range each predicted x0 is clamped to (the shipped model: [-1, 1]).
     pub clip_x0: Option<[f32; 2]>,
+    /// The update between times.
+    pub solver: Solver,
 }
 
 /// Run DDIM from the noise in `x` down to a clean sample, left in `x`.
@@ -56,6 +60,10 @@ pub fn sample<P: X0Predictor>(
     let [w, f, d] = x.shape();
     let mut x0 = WindowBatch::zeros(w, f, d);
     let mut fresh = vec![0.0f32; x.as_slice().len()];
+    let mut multistep = match config.solver {
+        Solver::Ddim => None,
+        Solver::DpmSolver2m => Some(Multistep::new(x.as_slice().len())),
+    };
     let (schedule, steps) = (times.schedule, times.steps);
     for (i, step) in steps.iter().enumerate() {
         model.predict_x0(x, step.from, &mut x0)?;
@@ -64,9 +72,19 @@ pub fn sample<P: X0Predictor>(
                 *v = v.clamp(lo, hi);
             }
         }
-        match step.to {
-            None => x.as_mut_slice().copy_from_slice(x0.as_slice()),
-            Some(next) => {
+        match (step.to, multistep.as_mut()) {
+            (None, _) => x.as_mut_slice().copy_from_slice(x0.as_slice()),
+            (Some(next), Some(multistep)) => {
+                let then = Scales::at(schedule, next);
+                multistep.step(
+                    x.as_mut_slice(),
+                    x0.as_slice(),
+                    Scales::at(schedule, step.from),
+                    then,
+                );
+                constrain(x, &x0, then.alpha as f32);
+            }
+            (Some(next), None) => {
                 // Scalars in f64 as the training pipeline's `ddim_update`, then applied in f32.
                 let a = f64::from(schedule.alpha_bar(step.from));
                 let a_next = f64::from(schedule.alpha_bar(next));
@@ -162,6 +180,7 @@ mod tests {
                 steps: 10,
                 eta,
                 clip_x0: None,
+                solver: Solver::Ddim,
             };
             sample(
                 &mut model,
@@ -199,6 +218,7 @@ mod tests {
             steps: 1,
             eta: 0.0,
             clip_x0: None,
+            solver: Solver::Ddim,
         };
         sample(
             &mut Shrink,
@@ -238,6 +258,7 @@ mod tests {
                 steps: 1,
                 eta,
                 clip_x0: None,
+                solver: Solver::Ddim,
             };
             sample(
                 &mut Shrink,
@@ -259,6 +280,84 @@ mod tests {
         assert_eq!(run(0.0, 5), run(0.0, 6));
     }
 
+    /// Run `model` over `steps` DDIM times with `solver`, from the same noise: every
+    /// intermediate sample, then the clean one.
+    fn run_solver<P: X0Predictor<Error = std::convert::Infallible>>(
+        model: &mut P,
+        steps: usize,
+        solver: Solver,
+    ) -> Vec<Vec<f32>> {
+        let schedule = Schedule::cosine(1000).unwrap();
+        let times = schedule.ddim_steps(steps).unwrap();
+        let mut x = noise_batch(4);
+        let config = DdimConfig {
+            steps,
+            eta: 0.0,
+            clip_x0: None,
+            solver,
+        };
+        let (mut alphas, mut path) = (vec![], vec![]);
+        sample(
+            model,
+            Times {
+                schedule: &schedule,
+                steps: &times,
+            },
+            &config,
+            &mut x,
+            &mut SeededNoise::new(0),
+            |x, _, sqrt_a| {
+                alphas.push(sqrt_a);
+                path.push(x.as_slice().to_vec());
+            },
+            |_, _| {},
+        )
+        .unwrap();
+        let expected: Vec<f32> = times
+            .iter()
+            .filter_map(|s| s.to)
+            .map(|t| schedule.alpha_bar(t).sqrt())
+            .collect();
+        assert_eq!(alphas.len(), expected.len());
+        for (got, want) in alphas.iter().zip(&expected) {
+            assert!(
+                (got - want).abs() < 1e-6,
+                "constrain heard {got}, not {want}"
+            );
+        }
+        path.push(x.as_slice().to_vec());
+        path
+    }
+
+    fn farthest_apart(a: &[Vec<f32>], b: &[Vec<f32>]) -> f32 {
+        assert_eq!(a.len(), b.len());
+        a.iter()
+            .flatten()
+            .zip(b.iter().flatten())
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f32::max)
+    }
+
+    #[test]
+    fn dpm_solver_takes_ddims_path_under_a_steady_prediction_and_its_own_otherwise() {
+        let target: Vec<f32> = (0..24).map(|i| (i as f32 / 12.0) - 1.0).collect();
+        let oracle = || Oracle {
+            target: target.clone(),
+            calls: vec![],
+        };
+        // With x0 the same at every step the extrapolation adds nothing.
+        let ddim = run_solver(&mut oracle(), 6, Solver::Ddim);
+        let dpm = run_solver(&mut oracle(), 6, Solver::DpmSolver2m);
+        assert!(farthest_apart(&ddim, &dpm) < 1e-5);
+        assert_eq!(dpm.last().unwrap(), &target);
+        // A prediction that follows x_t changes from step to step, and the two part.
+        let apart = farthest_apart(
+            &run_solver(&mut Shrink, 6, Solver::Ddim),
+            &run_solver(&mut Shrink, 6, Solver::DpmSolver2m),
+        );
+        assert!(apart > 1e-3, "the solvers took the same path ({apart})");
+    }
+
     #[test]
     fn clipping_bounds_the_prediction() {
         let schedule = Schedule::cosine(1000).unwrap();
@@ -272,6 +371,7 @@ mod tests {
             steps: 5,
             eta: 0.0,
             clip_x0: Some([-1.0, 1.0]),
+            solver: Solver::Ddim,
         };
         sample(
             &mut model,

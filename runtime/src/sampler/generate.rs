@@ -9,6 +9,7 @@ use super::guidance::Guided;
 use super::long::{self, WindowPlan};
 use super::noise::NoiseSource;
 use super::schedule::ScheduleError;
+use super::solver::Solver;
 use crate::features::{FEATURE_DIM, FeatureRow, HOP};
 use crate::model::{Generation, ModelError, RootXy, WindowBatch};
 use crate::motion::frame::{FRAME_LEN, from_frames};
@@ -31,6 +32,9 @@ impl SampleOptions {
     pub fn check(&self) -> Result<(), OptionError> {
         guidance_weight(self.guidance)?;
         ddim_eta(self.ddim.eta)?;
+        if self.ddim.solver == Solver::DpmSolver2m && self.ddim.eta != 0.0 {
+            return Err(OptionError::EtaWithSolver(self.ddim.eta));
+        }
         Ok(())
     }
 }
@@ -63,6 +67,9 @@ pub enum OptionError {
     /// Eta is outside [0, 1] or not a number.
     #[error("eta {0}: expected a value from 0 (deterministic) to 1")]
     Eta(f32),
+    /// Eta above 0 with a deterministic solver.
+    #[error("eta {0}: dpm-solver-2m is deterministic; use eta 0 or the ddim sampler")]
+    EtaWithSolver(f32),
 }
 
 /// Wall time spent in each stage of one dance.
@@ -199,6 +206,7 @@ impl Generator {
                 steps: m.defaults.steps,
                 eta: m.schedule.eta,
                 clip_x0: m.schedule.x0_clamp,
+                solver: m.schedule.sampler,
             },
             guidance: m.defaults.guidance,
             refine: true,
@@ -402,10 +410,21 @@ mod tests {
                 steps: 20,
                 eta: 0.0,
                 clip_x0: None,
+                solver: Solver::Ddim,
             },
             guidance: -1.0,
             refine: true,
         };
         assert_eq!(options.check(), Err(OptionError::Guidance(-1.0)));
+        let noisy_solver = SampleOptions {
+            ddim: DdimConfig {
+                eta: 0.5,
+                solver: Solver::DpmSolver2m,
+                ..options.ddim
+            },
+            guidance: 1.0,
+            ..options
+        };
+        assert_eq!(noisy_solver.check(), Err(OptionError::EtaWithSolver(0.5)));
     }
 }

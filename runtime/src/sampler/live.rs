@@ -4,6 +4,7 @@
 use super::generate::{GenerateError as SampleError, Generator, SampleOptions, StageTimes};
 use super::long::{ROOT_XY, WindowPlan};
 use super::noise::{NoiseSource, SeededNoise};
+use super::{DdimConfig, Solver};
 use crate::features::{FEATURE_DIM, FeatureRow};
 use crate::live::{GenerateError, WindowGenerator};
 use crate::model::{Generation, Manifest, RootXy, Threads, WindowBatch};
@@ -46,6 +47,20 @@ impl ModelWindows {
     pub fn set_steps(&mut self, steps: usize) -> Result<(), SampleError> {
         self.generator.models().schedule.ddim_steps(steps)?;
         self.options.ddim.steps = steps;
+        Ok(())
+    }
+
+    /// Move between steps with `solver`.
+    pub fn set_solver(&mut self, solver: Solver) -> Result<(), SampleError> {
+        let options = SampleOptions {
+            ddim: DdimConfig {
+                solver,
+                ..self.options.ddim
+            },
+            ..self.options
+        };
+        options.check()?;
+        self.options = options;
         Ok(())
     }
 

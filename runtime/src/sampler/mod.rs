@@ -1,5 +1,5 @@
 //! Sampling dances from the denoiser: the cosine schedule and DDIM times ([`schedule`]),
-//! the DDIM update ([`ddim`]), classifier-free guidance ([`guidance`]), seeded and replayed
+//! the DDIM loop ([`ddim`]) and its updates, DDIM's or DPM-Solver++(2M)'s ([`solver`]), classifier-free guidance ([`guidance`]), seeded and replayed
 //! noise ([`noise`]), long dances as half-overlapping windows ([`long`]), and the whole
 //! song-to-[`crate::motion::Motion`] pipeline ([`generate`]).
 
@@ -10,6 +10,7 @@ pub mod live;
 pub mod long;
 pub mod noise;
 pub mod schedule;
+pub mod solver;
 
 pub use ddim::{DdimConfig, Times, X0Predictor};
 pub use generate::{
@@ -19,3 +20,4 @@ pub use generate::{
 pub use long::WindowPlan;
 pub use noise::{NoiseSource, ReplayNoise, SeededNoise};
 pub use schedule::{Schedule, Timestep};
+pub use solver::Solver;

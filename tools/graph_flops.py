@@ -6,11 +6,12 @@ what share of a core's peak each headroom goal needs, here and on a Raspberry Pi
 MODEL_DIR defaults to models/small; needs the `onnx` package (models/requirements.txt). Only
 matrix products are counted (2 m n k for each MatMul and Gemm, shapes from ONNX's shape
 inference): the softmaxes, norms and activations around them add a few percent. A window runs
-the music encoder and the refiner once and the conditioned denoising step N times (guidance
-1; `--guided` counts the batch-of-two step instead).
+the music encoder and the refiner once and the conditioned denoising step N times (default:
+the manifest's steps; guidance 1, `--guided` counts the batch-of-two step instead).
 """
 
 import argparse
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -50,10 +51,13 @@ def product_flops(path: Path) -> int:
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("model", nargs="?", type=Path, default=Path("models/small"))
-    ap.add_argument("--steps", type=int, default=10, help="denoising steps a window (default 10)")
+    ap.add_argument("--steps", type=int, default=None,
+                    help="denoising steps a window (default: the manifest's)")
     ap.add_argument("--hop-s", type=float, default=2.5, help="new dance a window makes, seconds")
     ap.add_argument("--guided", action="store_true", help="count the batch-of-two guided step")
     a = ap.parse_args()
+    if a.steps is None:
+        a.steps = tomllib.loads((a.model / "manifest.toml").read_text())["defaults"]["steps"]
     step = "denoiser_step.onnx" if a.guided else "denoiser_step_cond.onnx"
     parts = {name: product_flops(a.model / name) for name in ("music_encoder.onnx", step, "refiner.onnx")}
     window = parts["music_encoder.onnx"] + a.steps * parts[step] + parts["refiner.onnx"]

@@ -93,10 +93,11 @@ CONFIGS = {
     "small": Config("small", d_model=128, layers=4, heads=4, ff=512, music_layers=2,
                     ndf_joint_dim=6, ndf_hidden=256, batch=16, lr=5e-4, ndf_steps=1500,
                     steps=200000, ckpt_every_s=180.0,
-                    # 10 DDIM steps scored as 20 on the shipped weights (held-out songs, three
-                    # seeds, beat sync on: PFC 0.24 vs 0.25, BAS - chance +0.063 vs +0.072,
-                    # diversity 0.30 vs 0.33) at half the cost (model card).
-                    default_steps=10,
+                    # 8 DDIM steps scored as 10 on the shipped weights and refiner (held-out
+                    # songs, seeds 0/5/9, beat sync on: BAS - chance +0.094 vs +0.095, PFC 0.136
+                    # vs 0.143, diversity 0.284 vs 0.294; live replay 7/9 and 8/9 songs at 90%
+                    # of offline either way) at a fifth less cost (model card).
+                    default_steps=8,
                     # Guidance 2 (EDGE's) did not pay for its second pass on this model: on the 6
                     # held-out songs (first 60 s, runtime path) weight 1 scored BAS 0.222 vs
                     # 0.216, PFC 0.50 vs 0.58, diversity 0.27 vs 0.26 (model card).

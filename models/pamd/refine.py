@@ -115,18 +115,25 @@ def main():
                     help="weight of the correction's second difference over time")
     ap.add_argument("--bank", type=Path, default=None,
                     help="the samples' cache, written if missing (default: OUT with .bank.pt)")
+    ap.add_argument("--sample-steps", type=int, default=None,
+                    help="DDIM steps the samples are drawn with (default: the config's; the "
+                         "shipped refiner was tuned on 10)")
     ap.add_argument("--threads", type=int, default=1)
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     m, state, cfg = load(CONFIGS[a.config], a.ckpt)
     d = data.load_arrays()
     ac = alphas_cumprod(cfg.T)
-    steps, w = cfg.default_steps, cfg.guidance
+    steps, w = a.sample_steps or cfg.default_steps, cfg.guidance
     height = state["height"]
 
     bank_path = a.bank or a.out.with_suffix(".bank.pt")
     if bank_path.exists():
         bank = torch.load(bank_path, weights_only=True)
+        if (bank["steps"], bank["guidance"]) != (steps, w):
+            raise SystemExit(f"{bank_path}: sampled at {bank['steps']} steps, guidance "
+                             f"{bank['guidance']}; asked for {steps}, {w} (--sample-steps, "
+                             "or another --bank)")
         print(f"samples from {bank_path}")
     else:
         rng = np.random.default_rng(0)

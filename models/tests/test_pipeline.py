@@ -270,6 +270,9 @@ def test_refiner_tune_changes_the_refiner_only_and_reuses_its_samples(tmp_path):
     assert "sampled 4/4 windows" in first.stdout and out.with_suffix(".bank.pt").exists()
     again = subprocess.run(args, cwd=HERE, env=env, check=True, capture_output=True, text=True)
     assert "samples from" in again.stdout and "sampled" not in again.stdout
+    other = subprocess.run(args + ["--sample-steps", "2"], cwd=HERE, env=env, capture_output=True,
+                           text=True)
+    assert other.returncode != 0 and "sampled at 20 steps" in other.stderr, other.stderr
     before = torch.load(ckpt, map_location="cpu", weights_only=False)
     after = torch.load(out, map_location="cpu", weights_only=False)
     for key in ("models", "ema"):

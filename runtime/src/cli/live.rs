@@ -77,8 +77,8 @@ pub struct LiveArgs {
     /// Seed of the sampler's noise.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// DDIM steps a window (default: the model's, 10 for the shipped one). More steps cost
-    /// headroom in proportion; 20 scored no better offline (models/MODEL_CARD.md).
+    /// DDIM steps a window (default: the model's, 8 for the shipped one). More steps cost
+    /// headroom in proportion; 10 and 20 scored no better (models/MODEL_CARD.md).
     #[arg(long)]
     steps: Option<usize>,
     /// The update between denoising steps (default: the model's `sampler`, else ddim).

@@ -1,6 +1,7 @@
 //! Sampling dances from the denoiser: the cosine schedule and DDIM times ([`schedule`]),
-//! the DDIM loop ([`ddim`]) and its updates, DDIM's or DPM-Solver++(2M)'s ([`solver`]), classifier-free guidance ([`guidance`]), seeded and replayed
-//! noise ([`noise`]), long dances as half-overlapping windows ([`long`]), and the whole
+//! the DDIM loop and update ([`ddim`]), DPM-Solver++(2M)'s update in its place ([`solver`]),
+//! classifier-free guidance ([`guidance`]), seeded and replayed noise ([`noise`]), long
+//! dances as half-overlapping windows ([`long`]), and the whole
 //! song-to-[`crate::motion::Motion`] pipeline ([`generate`]).
 
 pub mod ddim;

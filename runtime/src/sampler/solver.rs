@@ -1,7 +1,7 @@
-//! The rule that moves a sample from one DDIM time to the next, given the denoiser's x0:
-//! DDIM itself (first order), or DPM-Solver++(2M) (Lu et al. 2022, "DPM-Solver++: Fast
-//! Solver for Guided Sampling of Diffusion Probabilistic Models", Algorithm 2), which
-//! extrapolates from the last two predictions and so needs fewer steps for the same path.
+//! Which update moves a sample from one DDIM time to the next: DDIM's own (first order, in
+//! [`super::ddim`]), or DPM-Solver++(2M)'s, here (Lu et al. 2022, "DPM-Solver++: Fast Solver
+//! for Guided Sampling of Diffusion Probabilistic Models", Algorithm 2). That one extrapolates
+//! x0 from the last two predictions, to follow the sampling path in fewer steps.
 
 use super::schedule::{Schedule, Timestep};
 

@@ -95,8 +95,9 @@ CONFIGS = {
                     steps=200000, ckpt_every_s=180.0,
                     # 8 DDIM steps scored as 10 on the shipped weights and refiner (held-out
                     # songs, seeds 0/5/9, beat sync on: BAS - chance +0.094 vs +0.095, PFC 0.136
-                    # vs 0.143, diversity 0.284 vs 0.294; live replay 7/9 and 8/9 songs at 90%
-                    # of offline either way) at a fifth less cost (model card).
+                    # vs 0.143, diversity 0.284 vs 0.294; live replay over ten seeds: lookahead
+                    # 7/9 songs at 90% of offline either way, delay 8/9 against 9/9) at a fifth
+                    # less cost (model card, "Eight steps").
                     default_steps=8,
                     # Guidance 2 (EDGE's) did not pay for its second pass on this model: on the 6
                     # held-out songs (first 60 s, runtime path) weight 1 scored BAS 0.222 vs

@@ -52,24 +52,25 @@ impl ModelWindows {
 
     /// Move between steps with `solver`.
     pub fn set_solver(&mut self, solver: Solver) -> Result<(), SampleError> {
-        let options = SampleOptions {
+        self.replace_options(SampleOptions {
             ddim: DdimConfig {
                 solver,
                 ..self.options.ddim
             },
             ..self.options
-        };
-        options.check()?;
-        self.options = options;
-        Ok(())
+        })
     }
 
     /// Sample each window at guidance weight `w` (finite, 0 or more).
     pub fn set_guidance(&mut self, w: f32) -> Result<(), SampleError> {
-        let options = SampleOptions {
+        self.replace_options(SampleOptions {
             guidance: w,
             ..self.options
-        };
+        })
+    }
+
+    /// Take `options` if the sampler accepts them; else keep the ones before.
+    fn replace_options(&mut self, options: SampleOptions) -> Result<(), SampleError> {
         options.check()?;
         self.options = options;
         Ok(())

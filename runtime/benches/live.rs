@@ -34,8 +34,9 @@
 //!   song's beats on the music's clock (in delay mode less the designed delay, so it is
 //!   scored as if the loudspeaker were delayed with it). "gen" scores the human dance the
 //!   pipeline generated (before retargeting) on the music's own clock. Offline is
-//!   `pamd generate`'s dance of the same excerpt (same seed, beat sync on as by default),
-//!   scored the same ways.
+//!   `pamd generate`'s dance of the same excerpt (same seed, beat sync on as by default);
+//!   its robot column is synced on the OP3's body as live mode's hops are
+//!   (`--beat-sync-robot op3`), its gen column on the dance's own joints.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -467,11 +468,16 @@ fn offline(dir: &Path, song: &Song) -> Result<Offline, String> {
         None,
     )
     .map_err(|e| e.to_string())?;
-    // The offline dance retargeted onto the OP3 and scored on the robot's own body points,
-    // as the live recording is (without the servos' lag).
+    // The offline dance synced on the OP3's body instead (`pamd generate --beat-sync-robot
+    // op3`, as live mode syncs by default), retargeted and scored on the robot's own body
+    // points, as the live recording is (without the servos' lag).
     let robot = pamd::robot::load("op3").map_err(|e| e.to_string())?;
-    let trajectory = Retargeter::new(&robot, Options::default()).motion(&motion);
-    let pts = robot_points(&robot, &trajectory);
+    let retargeter = Retargeter::new(&robot, Options::default());
+    let shown = retargeter.motion_points(&dance.motion);
+    let on_robot = BeatSync::default()
+        .apply_motion_on(&dance.motion, &shown, &beats)
+        .0;
+    let pts = retargeter.motion_points(&on_robot);
     let beats: Vec<usize> = song
         .beats
         .iter()
@@ -485,24 +491,6 @@ fn offline(dir: &Path, song: &Song) -> Result<Offline, String> {
         step_ms: dance.times.steps.as_secs_f64() * 1000.0 / steps as f64,
         robot_bas: beat_alignment(&pts, &beats, 0),
     })
-}
-
-fn robot_points(
-    robot: &pamd::robot::Robot,
-    trajectory: &pamd::retarget::RobotTrajectory,
-) -> Vec<Vec<glam::Vec3>> {
-    use pamd::retarget::robot_fk::{body_angles, points};
-    let mut angles = vec![0.0f32; robot.joints.len()];
-    (0..trajectory.frames())
-        .map(|f| {
-            trajectory.sample_into(f as f64 / FRAME_RATE, &mut angles);
-            let p = points(robot, &body_angles(robot, &angles));
-            let mut all = vec![p.neck, p.head];
-            all.extend(p.arms.iter().flatten());
-            all.extend(p.legs.iter().flatten());
-            all
-        })
-        .collect()
 }
 
 fn peak_rss_mb() -> Option<f64> {

@@ -10,7 +10,9 @@
 //! Columns: BAS − chance of the generated human dance (before retargeting), offline's PFC,
 //! the BAS ratio live ÷ offline, the live dance's PFC, the beats beat sync met, and the live
 //! dance's BAS against the streamed beat column it was synced to. The model is `PAMD_MODEL`
-//! or the shipped one.
+//! or the shipped one. Both sync the dance's own joints (`SyncOn::Dance`), the ones scored
+//! here; `examples/robot_bas` scores what the robot shows, synced on the robot as
+//! `pamd live` does by default.
 //! With several seeds (`--seeds 0,5,9`) a table per seed follows, then the 90% goal on the
 //! means over the seeds, with a bootstrap interval over the seeds, beside how far offline
 //! moves from one seed to another.
@@ -30,7 +32,7 @@ use pamd::features::{BEAT, Extractor};
 use pamd::live::hop_maker::HopMaker;
 use pamd::live::replay::replay;
 use pamd::live::seam::SeamGap;
-use pamd::live::{LiveConfig, LiveMode};
+use pamd::live::{LiveConfig, LiveMode, SyncOn};
 use pamd::model::Threads;
 use pamd::motion::Pose;
 use pamd::motion::beat_sync::{BeatSync, Synced};
@@ -246,6 +248,7 @@ fn song_row(
         let config = LiveConfig {
             mode,
             beat_sync: settings.sync,
+            sync_on: SyncOn::Dance,
             tracker: settings.tracker,
             retrack_beats: settings.retrack,
             ease_seams: settings.ease_seams,

@@ -13,6 +13,7 @@ use crate::features::{self, Extractor};
 use crate::model::{Generation, Manifest, default_dir};
 use crate::motion::Metadata;
 use crate::motion::beat_sync::{BeatSync, WHOLE_DANCE_SKATE_WEIGHT};
+use crate::retarget::{Options as RetargetOptions, Retargeter};
 use crate::sampler::{Generator, SeededNoise, Solver, ddim_eta, guidance_weight, prepare_music};
 
 /// `pamd generate` arguments.
@@ -70,6 +71,11 @@ pub struct GenerateArgs {
     /// in frames of the dance's own mean skating (0: match the most beats).
     #[arg(long, value_name = "BEATS", default_value_t = WHOLE_DANCE_SKATE_WEIGHT)]
     beat_sync_skate: f64,
+    /// Beat sync: time the dance by what this robot (a shipped name or a robot file) shows
+    /// of it, retargeted, so its beats land on the music when it is played there; the
+    /// dance's own joints otherwise.
+    #[arg(long, value_name = "ROBOT")]
+    beat_sync_robot: Option<String>,
 }
 
 /// Runs `pamd generate`.
@@ -104,6 +110,13 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
             args.beat_sync_skate
         );
     }
+    let robot = match &args.beat_sync_robot {
+        Some(name) => Some(
+            crate::robot::load(name)
+                .with_context(|| format!("--beat-sync-robot: loading robot '{name}'"))?,
+        ),
+        None => None,
+    };
     let threads = super::model_threads(args.threads)?;
     let manifest = Manifest::load(&dir).with_context(|| {
         format!(
@@ -190,7 +203,14 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
             closed_loop: !args.beat_sync_open_loop,
             skate_weight: args.beat_sync_skate,
         };
-        let (synced, s) = sync.apply_motion(&dance.motion, &beats);
+        let (synced, s) = match &robot {
+            Some(robot) => {
+                let shown =
+                    Retargeter::new(robot, RetargetOptions::default()).motion_points(&dance.motion);
+                sync.apply_motion_on(&dance.motion, &shown, &beats)
+            }
+            None => sync.apply_motion(&dance.motion, &beats),
+        };
         eprintln!(
             "beat sync: {} of {} beats met by a speed minimum ({:.3} s)",
             s.matched,

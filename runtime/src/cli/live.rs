@@ -7,7 +7,9 @@ use crate::audio::file_source::{FileSource, PlaybackOptions};
 use crate::audio::live::LiveAudio;
 use crate::audio::source::AudioSource;
 use crate::eval::plausibility::{PoseScorer, threshold_of};
-use crate::live::{LiveConfig, LiveMode, PlausibilityMode, PlausibilityMonitor, WindowGenerator};
+use crate::live::{
+    LiveConfig, LiveMode, PlausibilityMode, PlausibilityMonitor, SyncOn, WindowGenerator,
+};
 use crate::motion::beat_sync::BeatSync;
 use crate::playback::{EndReason, Hooks, PlayConfig, PlayReport, Player, Recording};
 use crate::retarget::LegMode;
@@ -56,6 +58,10 @@ pub struct LiveArgs {
     /// Keep the model's timing: do not move each hop's speed minima onto the beats.
     #[arg(long)]
     no_beat_sync: bool,
+    /// Whose speed minima beat sync moves onto the beats: the robot's body as retargeted,
+    /// or the generated dance's own joints.
+    #[arg(long, value_enum, value_name = "WHOSE", default_value_t = SyncOn::Robot)]
+    beat_sync_on: SyncOn,
     /// Use the heard beats as the streaming tracker announced them, without re-tracking
     /// them with hindsight before each window.
     #[arg(long)]
@@ -208,6 +214,7 @@ pub fn run_with(
         delay_s: args.delay,
         legs: args.legs,
         beat_sync: (!args.no_beat_sync).then(BeatSync::default),
+        sync_on: args.beat_sync_on,
         retrack_beats: !args.no_retrack,
         ..LiveConfig::default()
     };

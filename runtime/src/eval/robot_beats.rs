@@ -9,7 +9,7 @@
 use super::bas::{BeatAlignment, beat_alignment};
 use super::error::EvalError;
 use super::tracking::RobotRecording;
-use crate::retarget::robot_fk::{body_angles, points};
+use crate::retarget::robot_fk::{MOVING_POINTS, moving_points};
 use crate::robot::Robot;
 use glam::Vec3;
 
@@ -17,7 +17,10 @@ use glam::Vec3;
 const DANCE: u8 = 1;
 
 /// Robot body points (pelvis frame, metres) of the recording's dance phase at 30 fps.
-pub fn dance_points(rec: &RobotRecording, robot: &Robot) -> Result<Vec<Vec<Vec3>>, EvalError> {
+pub fn dance_points(
+    rec: &RobotRecording,
+    robot: &Robot,
+) -> Result<Vec<[Vec3; MOVING_POINTS]>, EvalError> {
     let rate = rec.rate_hz.ok_or_else(|| EvalError::Field {
         path: rec.path.clone(),
         field: "meta.rate_hz".into(),
@@ -41,11 +44,7 @@ pub fn dance_points(rec: &RobotRecording, robot: &Robot) -> Result<Vec<Vec<Vec3>
                     rec.goal_rad[row * n + j]
                 };
             }
-            let p = points(robot, &body_angles(robot, &angles));
-            let mut all = vec![p.neck, p.head];
-            all.extend(p.arms.iter().flatten());
-            all.extend(p.legs.iter().flatten());
-            all
+            moving_points(robot, &angles)
         })
         .collect())
 }

@@ -11,6 +11,7 @@
 
 use super::generator::{GenerateError, WindowGenerator};
 use super::lookahead::window_features;
+use super::pipeline::SyncOn;
 use super::plausibility::{PlausibilityMonitor, WindowVerdict};
 use super::seam::{SeamGap, ease_seam};
 use super::{Heard, LiveConfig};
@@ -20,9 +21,11 @@ use crate::features::{BEAT, FRAME_RATE, events};
 use crate::motion::beat_sync::{BeatSync, Synced};
 use crate::motion::{Pose, fk};
 use crate::retarget::human::HumanFrame;
+use crate::retarget::robot_fk::MOVING_POINTS;
 use crate::retarget::stance::StanceReference;
 use crate::retarget::{LegMode, Options, Retargeter};
 use crate::robot::Robot;
+use glam::Vec3;
 
 /// Why a hop could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -96,6 +99,7 @@ pub struct HopMaker {
     generator: Box<dyn WindowGenerator>,
     monitor: Option<PlausibilityMonitor>,
     sync: Option<BeatSync>,
+    sync_on: SyncOn,
     robot: Robot,
     legs: LegMode,
     /// Re-track the heard beats with hindsight before each window ([`crate::beat::retrack`]).
@@ -141,6 +145,7 @@ impl HopMaker {
             generator,
             monitor,
             sync: config.beat_sync,
+            sync_on: config.sync_on,
             robot,
             legs: config.legs,
             retrack: config.retrack_beats,
@@ -278,8 +283,21 @@ impl HopMaker {
                         .filter(|b| played.contains(b))
                         .map(|b| window_start + b),
                 );
-                let (timed, synced) =
-                    sync.apply_between(&window_poses, &beats, played.start, played.end);
+                let (timed, synced) = match self.sync_on {
+                    SyncOn::Dance => {
+                        sync.apply_between(&window_poses, &beats, played.start, played.end)
+                    }
+                    SyncOn::Robot => {
+                        let shown = self.robot_points(&window_poses);
+                        sync.apply_between_on(
+                            &window_poses,
+                            &shown,
+                            &beats,
+                            played.start,
+                            played.end,
+                        )
+                    }
+                };
                 report.synced = synced;
                 timed
             }
@@ -302,13 +320,7 @@ impl HopMaker {
                 .map(|p| HumanFrame::from_globals(&fk::forward(p))),
         );
         let reference = StanceReference::from_frames(&self.humans);
-        let retargeter = Retargeter::new(
-            &self.robot,
-            Options {
-                leg_mode: self.legs,
-                ..Options::default()
-            },
-        );
+        let retargeter = self.retargeter();
         let joints = self.robot.joints.len();
         angles.clear();
         angles.resize(fresh.len() * joints, 0.0);
@@ -324,12 +336,45 @@ impl HopMaker {
     }
 }
 
+impl HopMaker {
+    fn retargeter(&self) -> Retargeter<'_> {
+        Retargeter::new(
+            &self.robot,
+            Options {
+                leg_mode: self.legs,
+                ..Options::default()
+            },
+        )
+    }
+
+    /// What the robot shows of each of `poses`: its moving points, retargeted against the
+    /// stance of the frames played so far (or of `poses`, before any).
+    fn robot_points(&self, poses: &[Pose]) -> Vec<[Vec3; MOVING_POINTS]> {
+        let humans: Vec<HumanFrame> = poses
+            .iter()
+            .map(|p| HumanFrame::from_globals(&fk::forward(p)))
+            .collect();
+        let reference = StanceReference::from_frames(if self.humans.is_empty() {
+            &humans
+        } else {
+            &self.humans
+        });
+        let retargeter = self.retargeter();
+        let mut scratch = Vec::new();
+        humans
+            .iter()
+            .map(|h| retargeter.frame_points(h, &reference, &mut scratch))
+            .collect()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::beat::retrack::HEARD_TEMPO_AFTER_FRAMES;
     use crate::features::{FEATURE_DIM, FeatureRow, ONSET};
-    use glam::Vec3;
+    use crate::motion::skeleton::Joint;
+    use glam::{Quat, Vec3};
     use std::sync::{Arc, Mutex};
 
     /// Beats every 20 frames from 6; the dance's speed dips 4 frames after each.
@@ -403,8 +448,10 @@ mod tests {
 
     #[test]
     fn each_hop_starts_on_the_frame_after_the_last_one_shown() {
+        // The swinging pelvis is the dance's own motion: the robot shows none of it.
         let config = LiveConfig {
             retrack_beats: false,
+            sync_on: SyncOn::Dance,
             ..LiveConfig::default()
         };
         let (mut maker, log) = swinging_maker(&config);
@@ -509,6 +556,83 @@ mod tests {
         }
     }
 
+    /// The pelvis of [`Swinging`], its speed dipping 4 frames after each beat, and arms
+    /// swinging up and down, still at the top and the bottom 4 frames before each beat.
+    struct ArmsAndPelvis(Swinging);
+
+    impl WindowGenerator for ArmsAndPelvis {
+        fn window_frames(&self) -> usize {
+            150
+        }
+
+        fn generate(
+            &mut self,
+            features: &[FeatureRow],
+            keep: &[Pose],
+        ) -> Result<Vec<Pose>, GenerateError> {
+            let start = 75 * self.0.0.lock().expect("log").windows.len();
+            let mut out = self.0.generate(features, keep)?;
+            for (t, p) in out.iter_mut().enumerate().skip(keep.len()) {
+                let t = (start + t) as f64 + (BEAT_PERIOD / 2 - FIRST_BEAT + 4) as f64;
+                let phase = std::f64::consts::PI * t / BEAT_PERIOD as f64;
+                let down = (1.0 + 0.4 * phase.sin()) as f32;
+                p.rotations[Joint::LShoulder.index()] = Quat::from_rotation_z(-down);
+                p.rotations[Joint::RShoulder.index()] = Quat::from_rotation_z(down);
+            }
+            Ok(out)
+        }
+    }
+
+    #[test]
+    fn syncing_on_the_robot_puts_the_beats_it_shows_on_the_music() {
+        // The dance's mean speed follows its pelvis, which the robot does not show; the
+        // robot's follows the arms, whose minima fall 8 frames before the pelvis's.
+        let mut rows = vec![[0.0f32; FEATURE_DIM]; 900];
+        for row in rows.iter_mut().skip(FIRST_BEAT).step_by(BEAT_PERIOD) {
+            row[BEAT.start] = 1.0;
+        }
+        let robot = crate::robot::load("op3").expect("op3");
+        let mut miss = Vec::new();
+        for sync_on in [SyncOn::Robot, SyncOn::Dance] {
+            let config = LiveConfig {
+                retrack_beats: false,
+                sync_on,
+                ..LiveConfig::default()
+            };
+            let log = Arc::new(Mutex::new(Log::default()));
+            let generator = ArmsAndPelvis(Swinging(log));
+            let mut maker = HopMaker::new(Box::new(generator), None, robot.clone(), &config);
+            let (mut poses, mut angles, mut all) = (Vec::new(), Vec::new(), Vec::new());
+            for _ in 0..6 {
+                make(&mut maker, &rows, &mut poses, &mut angles);
+                all.extend_from_slice(&angles);
+            }
+            let shown: Vec<_> = all
+                .chunks(robot.joints.len())
+                .map(|frame| crate::retarget::robot_fk::moving_points(&robot, frame))
+                .collect();
+            let minima = crate::eval::bas::kinematic_beats(&shown);
+            // Beats after the first hop, inside the frames played.
+            let beats = (FIRST_BEAT..shown.len() - 20)
+                .step_by(BEAT_PERIOD)
+                .filter(|&b| b >= 75);
+            let distances: Vec<usize> = beats
+                .map(|b| minima.iter().map(|&m| m.abs_diff(b)).min().unwrap_or(99))
+                .collect();
+            miss.push(distances.iter().sum::<usize>() as f64 / distances.len() as f64);
+        }
+        assert!(
+            miss[0] <= 1.0,
+            "synced on the robot: {:.1} frames off",
+            miss[0]
+        );
+        assert!(
+            miss[1] >= 4.0,
+            "synced on the dance: {:.1} frames off",
+            miss[1]
+        );
+    }
+
     #[test]
     fn aimed_hops_sync_to_the_given_beats_and_the_model_hears_its_own() {
         // The rows carry no beats: unaimed, beat sync has nothing to meet.
@@ -517,6 +641,7 @@ mod tests {
         for aimed in [false, true] {
             let config = LiveConfig {
                 retrack_beats: false,
+                sync_on: SyncOn::Dance,
                 ..LiveConfig::default()
             };
             let (mut maker, log) = swinging_maker(&config);

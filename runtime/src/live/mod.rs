@@ -20,6 +20,6 @@ pub mod status;
 pub use generator::{GenerateError, WindowGenerator};
 pub use heard::Heard;
 pub use pipeline::{
-    LiveConfig, LiveMode, LivePipeline, LiveStats, MIN_DELAY_S, start, start_monitored,
+    LiveConfig, LiveMode, LivePipeline, LiveStats, MIN_DELAY_S, SyncOn, start, start_monitored,
 };
 pub use plausibility::{PlausibilityMode, PlausibilityMonitor};

@@ -31,6 +31,18 @@ pub enum LiveMode {
     Delay,
 }
 
+/// Whose kinematic beats beat sync moves onto the music's.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum SyncOn {
+    /// The robot's: the speed minima of its body retargeted from the dance, so the beats
+    /// it shows land on the music's.
+    #[default]
+    Robot,
+    /// The generated dance's own (its joints in the world, as BAS scores a dance); the robot
+    /// keeps only some of them.
+    Dance,
+}
+
 /// The least delay delay mode can keep: the 2.5 s a window needs beyond its new frames
 /// plus the 56 frames (1.87 s) the streaming features run behind the audio
 /// ([`crate::features::StreamingExtractor`]); generation time comes on top.
@@ -51,6 +63,8 @@ pub struct LiveConfig {
     /// Retime each hop so its speed minima meet the window's beats; `None` keeps the model's
     /// timing.
     pub beat_sync: Option<BeatSync>,
+    /// Whose speed minima beat sync moves.
+    pub sync_on: SyncOn,
     /// The streaming beat tracker's settings.
     pub tracker: TrackerConfig,
     /// Re-track the heard beats with hindsight before each window ([`crate::beat::retrack`]).
@@ -79,6 +93,7 @@ impl Default for LiveConfig {
             lead_s: 0.8,
             legs: LegMode::Stance,
             beat_sync: Some(BeatSync::default()),
+            sync_on: SyncOn::default(),
             tracker: TrackerConfig::default(),
             retrack_beats: true,
             ease_seams: true,

@@ -199,6 +199,33 @@ impl<'r> Retargeter<'r> {
         }
     }
 
+    /// The robot's moving points ([`robot_fk::RobotPoints::moving`]) at one dancer frame,
+    /// retargeted as [`Self::limited_frame`] does: what the robot shows of the frame.
+    pub fn frame_points(
+        &self,
+        human: &HumanFrame,
+        reference: &StanceReference,
+        scratch: &mut Vec<f32>,
+    ) -> [glam::Vec3; robot_fk::MOVING_POINTS] {
+        scratch.resize(self.robot.joints.len(), 0.0);
+        self.limited_frame(human, reference, scratch);
+        robot_fk::moving_points(self.robot, scratch)
+    }
+
+    /// The robot's moving points at every frame of `motion` retargeted whole
+    /// ([`Self::motion`]), so beat sync can time the dance by what the robot will show.
+    pub fn motion_points(&self, motion: &Motion) -> Vec<[glam::Vec3; robot_fk::MOVING_POINTS]> {
+        let trajectory = self.motion(motion);
+        let fps = motion.fps.get();
+        let mut frame = vec![0.0f32; self.robot.joints.len()];
+        (0..trajectory.frames())
+            .map(|f| {
+                trajectory.sample_into(f as f64 / fps, &mut frame);
+                robot_fk::moving_points(self.robot, &frame)
+            })
+            .collect()
+    }
+
     /// Rate fitting shrinks the clearance raise of the shoulder roll with the rest of the
     /// motion; lift each roll again by what it lacks, held ±0.4 s and smoothed so the lift has no
     /// step, within the roll's limits.

@@ -22,6 +22,26 @@ pub struct RobotPoints {
     pub legs: [[Vec3; 4]; 2],
 }
 
+/// Points in [`RobotPoints::moving`]: neck, head, both arms' three and both legs' four.
+pub const MOVING_POINTS: usize = 16;
+
+impl RobotPoints {
+    /// Every point but the pelvis (the frame's origin, which never moves in it): what a
+    /// robot's kinematic beats are measured on.
+    pub fn moving(&self) -> [Vec3; MOVING_POINTS] {
+        let [[ls, le, lw], [rs, re, rw]] = self.arms;
+        let [[lh, lk, la, lt], [rh, rk, ra, rt]] = self.legs;
+        [
+            self.neck, self.head, ls, le, lw, rs, re, rw, lh, lk, la, lt, rh, rk, ra, rt,
+        ]
+    }
+}
+
+/// The moving points of the robot at one frame of servo angles (`robot`'s joint order).
+pub fn moving_points(robot: &Robot, frame: &[f32]) -> [Vec3; MOVING_POINTS] {
+    points(robot, &body_angles(robot, frame)).moving()
+}
+
 /// The axes the robot's elbows bend about (body frame, zero pose), left then right.
 pub fn elbow_axes(robot: &Robot) -> [Vec3; 2] {
     let axis = |f| robot.joint(f).map_or(Vec3::NEG_Y, |j| j.axis);

@@ -16,9 +16,10 @@ mod refine;
 use super::fk::joint_positions;
 use super::pose::{Motion, Pose};
 use super::resample::interpolate;
+use super::skeleton::JOINTS;
 use crate::eval::bas::kinematic_beats;
 use crate::eval::pfc::contact_terms;
-use refine::Points;
+use glam::Vec3;
 
 /// How far the retiming may go.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -164,7 +165,7 @@ struct Skating {
 impl Skating {
     /// The skating of the dance at `positions`, weighed by `weight`; none at weight 0 or
     /// where the feet never skate. The first and last frames take their neighbours' values.
-    fn of(positions: &[Points], weight: f64) -> Self {
+    fn of(positions: &[[Vec3; JOINTS]], weight: f64) -> Self {
         if weight <= 0.0 {
             return Self::default();
         }
@@ -465,21 +466,73 @@ impl BeatSync {
         from: usize,
         until: usize,
     ) -> (Vec<Pose>, Synced) {
+        let positions: Vec<_> = poses.iter().map(joint_positions).collect();
+        self.between_on(poses, &positions, &positions, music_beats, from, until)
+    }
+
+    /// [`Self::apply_between`] with the kinematic beats measured on `beat_points` (one slice
+    /// of points a pose), as [`Self::apply_motion_on`] does.
+    pub fn apply_between_on<P: AsRef<[Vec3]>>(
+        &self,
+        poses: &[Pose],
+        beat_points: &[P],
+        music_beats: &[usize],
+        from: usize,
+        until: usize,
+    ) -> (Vec<Pose>, Synced) {
+        let positions: Vec<_> = poses.iter().map(joint_positions).collect();
+        self.between_on(poses, &positions, beat_points, music_beats, from, until)
+    }
+
+    fn between_on<P: AsRef<[Vec3]>>(
+        &self,
+        poses: &[Pose],
+        positions: &[[Vec3; JOINTS]],
+        beat_points: &[P],
+        music_beats: &[usize],
+        from: usize,
+        until: usize,
+    ) -> (Vec<Pose>, Synced) {
         let until = until.min(poses.len());
         if from >= until {
             return (Vec::new(), Synced::default());
         }
-        let (map, synced) = self.map_poses(poses, music_beats, from, until, true);
+        let (map, synced) = self.map_on(positions, beat_points, music_beats, from, until, true);
         (retime(poses, &map), synced)
     }
 
     /// A whole motion retimed onto `music_beats`; contact labels follow the nearest source
     /// frame.
     pub fn apply_motion(&self, motion: &Motion, music_beats: &[usize]) -> (Motion, Synced) {
+        let positions: Vec<_> = motion.poses.iter().map(joint_positions).collect();
+        self.motion_on(motion, &positions, &positions, music_beats)
+    }
+
+    /// [`Self::apply_motion`] with the kinematic beats measured on `beat_points` (one slice of
+    /// points a frame of `motion`) instead of the dance's own joints: the points of the robot
+    /// that will dance it ([`crate::retarget::Retargeter::motion_points`]), so that the beats
+    /// the robot shows are the ones that meet the music.
+    pub fn apply_motion_on<P: AsRef<[Vec3]>>(
+        &self,
+        motion: &Motion,
+        beat_points: &[P],
+        music_beats: &[usize],
+    ) -> (Motion, Synced) {
+        let positions: Vec<_> = motion.poses.iter().map(joint_positions).collect();
+        self.motion_on(motion, &positions, beat_points, music_beats)
+    }
+
+    fn motion_on<P: AsRef<[Vec3]>>(
+        &self,
+        motion: &Motion,
+        positions: &[[Vec3; JOINTS]],
+        beat_points: &[P],
+        music_beats: &[usize],
+    ) -> (Motion, Synced) {
         let frames = motion.poses.len();
-        let (map, synced) = self.map_poses(&motion.poses, music_beats, 0, frames, false);
+        let (map, synced) = self.map_on(positions, beat_points, music_beats, 0, frames, false);
         let contacts = motion.contacts.as_ref().map(|c| {
-            (0..motion.poses.len())
+            (0..frames)
                 .map(|t| {
                     c.get(map.source(t).round() as usize)
                         .copied()
@@ -505,19 +558,33 @@ impl BeatSync {
         free_end: bool,
     ) -> (TimeMap, Synced) {
         let positions: Vec<_> = poses.iter().map(joint_positions).collect();
-        let motion_beats = kinematic_beats(&positions);
-        let skating = Skating::of(&positions, self.skate_weight);
+        self.map_on(&positions, &positions, music_beats, from, until, free_end)
+    }
+
+    /// The time map that moves the kinematic beats of `beat_points` (one slice of points per
+    /// source frame) onto `music_beats`, weighing the skating of the feet at `positions`.
+    fn map_on<P: AsRef<[Vec3]>>(
+        &self,
+        positions: &[[Vec3; JOINTS]],
+        beat_points: &[P],
+        music_beats: &[usize],
+        from: usize,
+        until: usize,
+        free_end: bool,
+    ) -> (TimeMap, Synced) {
+        let motion_beats = kinematic_beats(beat_points);
+        let skating = Skating::of(positions, self.skate_weight);
         let mut map = self.map_span(
             &motion_beats,
             music_beats,
             &skating,
             from,
             until,
-            poses.len(),
+            positions.len(),
             free_end,
         );
         if self.closed_loop {
-            self.refine(&mut map, &positions, music_beats, free_end);
+            self.refine(&mut map, beat_points, music_beats, free_end);
         }
         let synced = Synced {
             matched: map.matched(),
@@ -590,6 +657,33 @@ mod tests {
         assert!(before < 0.5 && after > 0.9, "BAS {before} -> {after}");
         assert_eq!(synced[0], late[0]);
         assert_eq!(synced[209], late[209]);
+    }
+
+    #[test]
+    fn the_beats_of_the_given_points_are_the_ones_moved() {
+        let beats: Vec<usize> = (0..10).map(|i| 10 + 20 * i).collect();
+        let motion = Motion {
+            fps: crate::motion::Fps::new(30.0).expect("fps"),
+            poses: swinging(210, 20.0, 16.0), // dips 5 frames after each beat
+            contacts: None,
+            meta: Default::default(),
+        };
+        let own: Vec<_> = motion.poses.iter().map(joint_positions).collect();
+        let sync = BeatSync::default();
+        assert_eq!(
+            sync.apply_motion_on(&motion, &own, &beats),
+            sync.apply_motion(&motion, &beats)
+        );
+        // Points that dip 3 frames before each beat: moving theirs onto the beats moves the
+        // dance's own dips further off.
+        let early: Vec<_> = swinging(210, 20.0, 8.0)
+            .iter()
+            .map(joint_positions)
+            .collect();
+        let (timed, s) = sync.apply_motion_on(&motion, &early, &beats);
+        assert!(s.matched >= 8, "{s:?}");
+        let bas = beat_align_score(&beats, &kin(&timed.poses));
+        assert!(bas < 0.3, "BAS of the dance's own dips {bas}");
     }
 
     #[test]

@@ -4,14 +4,8 @@
 //! drops knots while that raises BAS over the stretch each one shapes.
 
 use super::{BeatSync, TimeMap};
-use crate::eval::bas::{
-    SMOOTH_SIGMA_FRAMES, beat_align_score, gaussian_smooth, local_minima, mean_speed,
-};
-use crate::motion::skeleton::JOINTS;
+use crate::eval::bas::{SMOOTH_SIGMA_FRAMES, beat_align_score, gaussian_smooth, local_minima};
 use glam::Vec3;
-
-/// Joint positions of one frame.
-pub(super) type Points = [Vec3; JOINTS];
 
 /// The farthest a knot's output frame moves from where matching put it, frames.
 const NUDGE_FRAMES: usize = 3;
@@ -31,10 +25,10 @@ impl BeatSync {
     /// that raises BAS against `music_beats` between its neighbours, measured on the
     /// retimed dance's joint positions (`source`, one per source frame). Frames before the
     /// first knot are shown as they are. The rate bounds and the shift limit still hold.
-    pub(super) fn refine(
+    pub(super) fn refine<P: AsRef<[Vec3]>>(
         &self,
         map: &mut TimeMap,
-        source: &[Points],
+        source: &[P],
         music_beats: &[usize],
         free_end: bool,
     ) {
@@ -111,9 +105,9 @@ impl BeatSync {
 
 /// BAS summed over the music beats in output frames `lo..=hi`, against the speed minima of
 /// the retimed dance around them.
-fn local_score(
+fn local_score<P: AsRef<[Vec3]>>(
     map: &TimeMap,
-    source: &[Points],
+    source: &[P],
     music_beats: &[usize],
     lo: usize,
     hi: usize,
@@ -126,21 +120,35 @@ fn local_score(
     let (first, end_out) = map.outputs();
     let shows_last = (end_out + last).saturating_sub(map.source(end_out).round() as usize);
     let end = (hi + MARGIN).min(shows_last);
-    let points: Vec<Points> = (start..=end)
+    // The retimed dance's points at output frame t, into `out`.
+    let shown = |t: usize, out: &mut Vec<Vec3>| {
+        out.clear();
+        if t < first {
+            out.extend_from_slice(source[t].as_ref());
+            return;
+        }
+        let (f, frac) = map.source_frame(t, last);
+        let (a, b) = (source[f].as_ref(), source[(f + 1).min(last)].as_ref());
+        out.extend(a.iter().zip(b).map(|(p, q)| p.lerp(*q, frac)));
+    };
+    let (mut prev, mut cur) = (Vec::new(), Vec::new());
+    shown(start, &mut prev);
+    let speeds: Vec<f64> = (start + 1..=end)
         .map(|t| {
-            if t < first {
-                return source[t];
-            }
-            let (f, frac) = map.source_frame(t, last);
-            let next = source[(f + 1).min(last)];
-            std::array::from_fn(|j| source[f][j].lerp(next[j], frac))
+            shown(t, &mut cur);
+            std::mem::swap(&mut prev, &mut cur);
+            let n = cur.len().max(1) as f64;
+            cur.iter()
+                .zip(&prev)
+                .map(|(p, q)| f64::from((*q - *p).length()))
+                .sum::<f64>()
+                / n
         })
         .collect();
-    let minima: Vec<usize> =
-        local_minima(&gaussian_smooth(&mean_speed(&points), SMOOTH_SIGMA_FRAMES))
-            .into_iter()
-            .map(|m| m + start)
-            .collect();
+    let minima: Vec<usize> = local_minima(&gaussian_smooth(&speeds, SMOOTH_SIGMA_FRAMES))
+        .into_iter()
+        .map(|m| m + start)
+        .collect();
     let beats: Vec<usize> = music_beats
         .iter()
         .copied()

@@ -3,8 +3,9 @@
 //! A drum-and-bass groove synthesised in code (its beats known exactly) is played as if
 //! live into live mode: streaming features and beats, the shipped model generating a window
 //! a hop, retargeting onto a simulated ROBOTIS OP3, the 100 Hz output loop. Then a picture of
-//! the dance and a score: tempo found against the true tempo, beat alignment of the dance
-//! against the true beats, and goals outside the joint limits.
+//! the dance and a score: tempo found against the true tempo, beat alignment against the
+//! true beats of what the robot did (its servos' read-back) and of the generated dance, and
+//! goals outside the joint limits.
 
 use super::output::{Output, run_player};
 use crate::audio::groove::Groove;
@@ -133,15 +134,14 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         bail!("the demo ended early: {:?}", report.ended);
     }
 
-    // Score: tempo, beat alignment of the generated dance, limits.
+    // Score: tempo, beat alignment of what the robot did and of the generated dance, limits.
     let beats = groove.beat_times_s();
+    let beat_frames = seconds_to_frames(&beats, crate::features::FRAME_RATE);
     let points: Vec<[Vec3; crate::motion::skeleton::JOINTS]> =
         dance.iter().map(fk::joint_positions).collect();
-    let bas = beat_alignment(
-        &points,
-        &seconds_to_frames(&beats, crate::features::FRAME_RATE),
-        crate::eval::dance::CHANCE_SEED,
-    );
+    let bas = beat_alignment(&points, &beat_frames, crate::eval::dance::CHANCE_SEED);
+    recording.set_music_at_dance_start(music_at_start);
+    let robot_bas = robot_alignment_of(&recording, &robot, play.rate_hz, &beat_frames)?;
     let mut outside = 0usize;
     for i in 0..recording.len() {
         for (g, joint) in recording.goal_row(i).iter().zip(&robot.joints) {
@@ -179,9 +179,11 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         pipeline_windows(&motion)
     );
     println!(
-        "beat alignment  BAS {:.3} against the groove's {} exact beats (chance {:.3}: the same beats at random offsets)",
-        bas.score,
+        "beat alignment  robot BAS {:.3} against the groove's {} exact beats (chance {:.3}: the same beats at random offsets), from the servos' read-back; the generated dance's {:.3} (chance {:.3})",
+        robot_bas.score,
         beats.len(),
+        robot_bas.chance,
+        bas.score,
         bas.chance
     );
     println!(
@@ -216,4 +218,27 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
 /// Windows a dance of this length took (150 frames, then 75 a window).
 fn pipeline_windows(motion: &Motion) -> usize {
     1 + motion.poses.len().saturating_sub(150).div_ceil(75)
+}
+
+/// BAS of what the simulated robot did, as `pamd eval --record` scores a recording: the
+/// recording is written to a temporary file and read back the way that command reads it.
+fn robot_alignment_of(
+    recording: &Recording,
+    robot: &crate::robot::Robot,
+    rate_hz: f64,
+    beats: &[usize],
+) -> anyhow::Result<crate::eval::bas::BeatAlignment> {
+    let path = std::env::temp_dir().join(format!("pamd-demo-{}.npz", std::process::id()));
+    recording
+        .save(&path, robot, rate_hz, "pamd demo")
+        .with_context(|| format!("writing {}", path.display()))?;
+    let read = crate::eval::tracking::read_recording(&path);
+    let _ = std::fs::remove_file(&path);
+    let rec = read.with_context(|| format!("reading {}", path.display()))?;
+    Ok(crate::eval::robot_beats::robot_alignment(
+        &rec,
+        robot,
+        beats,
+        crate::eval::dance::CHANCE_SEED,
+    )?)
 }

@@ -213,6 +213,10 @@ fn bad_arguments_are_refused() {
             "--beat-sync-skate=-1",
             "--beat-sync-skate -1: expected a weight",
         ),
+        (
+            "--beat-sync-robot=no-such-robot",
+            "--beat-sync-robot: loading robot 'no-such-robot'",
+        ),
     ] {
         let out = generate(&[
             dir.join("song.wav").to_str().unwrap(),
@@ -264,4 +268,28 @@ fn the_shipped_model_dances_a_short_song() {
     assert_eq!(motion.fps, pamd::motion::Fps::CONTRACT);
     assert_eq!(motion.meta.seed, Some(3));
     assert!(motion.poses.iter().all(|p| p.is_finite()));
+
+    // The same dance timed by what the OP3 shows of it: same noise, same length, other
+    // timing.
+    let for_op3 = dir.join("for_op3.npz");
+    let out = generate(&[
+        dir.join("song.wav").to_str().unwrap(),
+        "-o",
+        for_op3.to_str().unwrap(),
+        "--steps",
+        "4",
+        "--length",
+        "7",
+        "--seed",
+        "3",
+        "--model",
+        model.to_str().unwrap(),
+        "--beat-sync-robot",
+        "op3",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let timed = pamd::motion::io::load(&for_op3, &Default::default()).unwrap();
+    assert_eq!(timed.len(), motion.len());
+    assert_eq!(timed.poses[0], motion.poses[0]);
+    assert_ne!(timed.poses, motion.poses);
 }

@@ -31,6 +31,13 @@ use std::path::{Path, PathBuf};
 #[path = "common/offline.rs"]
 mod common;
 
+/// The live runs of the second table, after offline.
+const LIVE_RUNS: [(LiveMode, SyncOn); 3] = [
+    (LiveMode::Lookahead, SyncOn::Robot),
+    (LiveMode::Delay, SyncOn::Robot),
+    (LiveMode::Lookahead, SyncOn::Dance),
+];
+
 /// "score − chance" as a cell.
 fn cell(a: &BeatAlignment) -> String {
     format!(
@@ -147,36 +154,11 @@ fn main() -> anyhow::Result<()> {
                 }
                 println!("{row}");
             }
-            let runs = [
-                on_robot,
-                live_bas(
-                    &dir,
-                    &robot,
-                    &samples,
-                    &off.beats,
-                    seed,
-                    LiveMode::Lookahead,
-                    SyncOn::Robot,
-                )?,
-                live_bas(
-                    &dir,
-                    &robot,
-                    &samples,
-                    &off.beats,
-                    seed,
-                    LiveMode::Delay,
-                    SyncOn::Robot,
-                )?,
-                live_bas(
-                    &dir,
-                    &robot,
-                    &samples,
-                    &off.beats,
-                    seed,
-                    LiveMode::Lookahead,
-                    SyncOn::Dance,
-                )?,
-            ];
+            let mut runs = vec![on_robot];
+            for (mode, sync_on) in LIVE_RUNS {
+                let live = live_bas(&dir, &robot, &samples, &off.beats, seed, mode, sync_on);
+                runs.push(live?);
+            }
             for (sum, run) in sums.iter_mut().zip(&runs) {
                 sum[0] += run.score;
                 sum[1] += run.chance;

@@ -241,6 +241,13 @@ fn bad_arguments_are_refused() {
     assert!(!dir.join("d.npz").exists(), "{err}");
 }
 
+/// `pamd generate`'s arguments for 7 s of `song` at 4 steps, seed 3, into `out`.
+fn short_dance<'a>(song: &'a str, out: &'a str, model: &'a str) -> Vec<&'a str> {
+    vec![
+        song, "-o", out, "--steps", "4", "--length", "7", "--seed", "3", "--model", model,
+    ]
+}
+
 #[test]
 fn the_shipped_model_dances_a_short_song() {
     let Some(model) = common::shipped_model("the_shipped_model_dances_a_short_song") else {
@@ -249,19 +256,9 @@ fn the_shipped_model_dances_a_short_song() {
     let dir = temp_dir("dance");
     common::click_song(&dir.join("song.wav"), 8.0);
     let npz = dir.join("dance.npz");
-    let out = generate(&[
-        dir.join("song.wav").to_str().unwrap(),
-        "-o",
-        npz.to_str().unwrap(),
-        "--steps",
-        "4",
-        "--length",
-        "7",
-        "--seed",
-        "3",
-        "--model",
-        model.to_str().unwrap(),
-    ]);
+    let song = dir.join("song.wav");
+    let (song, model) = (song.to_str().unwrap(), model.to_str().unwrap());
+    let out = generate(&short_dance(song, npz.to_str().unwrap(), model));
     assert!(out.status.success(), "{}", stderr(&out));
     let motion = pamd::motion::io::load(&npz, &Default::default()).unwrap();
     assert_eq!(motion.len(), 210);
@@ -272,21 +269,9 @@ fn the_shipped_model_dances_a_short_song() {
     // The same dance timed by what the OP3 shows of it: same noise, same length, other
     // timing.
     let for_op3 = dir.join("for_op3.npz");
-    let out = generate(&[
-        dir.join("song.wav").to_str().unwrap(),
-        "-o",
-        for_op3.to_str().unwrap(),
-        "--steps",
-        "4",
-        "--length",
-        "7",
-        "--seed",
-        "3",
-        "--model",
-        model.to_str().unwrap(),
-        "--beat-sync-robot",
-        "op3",
-    ]);
+    let mut args = short_dance(song, for_op3.to_str().unwrap(), model);
+    args.extend(["--beat-sync-robot", "op3"]);
+    let out = generate(&args);
     assert!(out.status.success(), "{}", stderr(&out));
     let timed = pamd::motion::io::load(&for_op3, &Default::default()).unwrap();
     assert_eq!(timed.len(), motion.len());

@@ -390,8 +390,12 @@ mod tests {
     }
 
     /// A pelvis walking along x, `keep` first, then a speed that dips late for every beat
-    /// of the window's music frames.
-    struct Swinging(Arc<Mutex<Log>>);
+    /// of the window's music frames. With `arms`, the arms also swing up and down, still at
+    /// the top and the bottom 4 frames before each beat.
+    struct Swinging {
+        log: Arc<Mutex<Log>>,
+        arms: bool,
+    }
 
     impl WindowGenerator for Swinging {
         fn window_frames(&self) -> usize {
@@ -403,17 +407,25 @@ mod tests {
             features: &[FeatureRow],
             keep: &[Pose],
         ) -> Result<Vec<Pose>, GenerateError> {
-            let mut log = self.0.lock().expect("log");
+            let mut log = self.log.lock().expect("log");
             log.features.push(features.to_vec());
             let start = 75 * log.windows.len();
             let mut out = keep.to_vec();
             let mut x = keep.last().map_or(0.0, |p| p.root.x);
             while out.len() < 150 {
-                let t = (start + out.len()) as f64 - (FIRST_BEAT + 4) as f64;
+                let frame = (start + out.len()) as f64;
+                let t = frame - (FIRST_BEAT + 4) as f64;
                 let phase = std::f64::consts::TAU * t / BEAT_PERIOD as f64;
                 x += ((1.0 - 0.9 * phase.cos()) / 30.0) as f32;
                 let mut p = Pose::standing();
                 p.root = Vec3::new(x, 0.0, 0.9);
+                if self.arms {
+                    let t = frame + (BEAT_PERIOD / 2 - FIRST_BEAT + 4) as f64;
+                    let phase = std::f64::consts::PI * t / BEAT_PERIOD as f64;
+                    let down = (1.0 + 0.4 * phase.sin()) as f32;
+                    p.rotations[Joint::LShoulder.index()] = Quat::from_rotation_z(-down);
+                    p.rotations[Joint::RShoulder.index()] = Quat::from_rotation_z(down);
+                }
                 out.push(p);
             }
             log.keeps.push(keep.to_vec());
@@ -426,7 +438,11 @@ mod tests {
     fn swinging_maker(config: &LiveConfig) -> (HopMaker, Arc<Mutex<Log>>) {
         let log = Arc::new(Mutex::new(Log::default()));
         let robot = crate::robot::load("op3").expect("op3");
-        let maker = HopMaker::new(Box::new(Swinging(log.clone())), None, robot, config);
+        let generator = Swinging {
+            log: log.clone(),
+            arms: false,
+        };
+        let maker = HopMaker::new(Box::new(generator), None, robot, config);
         (maker, log)
     }
 
@@ -556,33 +572,6 @@ mod tests {
         }
     }
 
-    /// The pelvis of [`Swinging`], its speed dipping 4 frames after each beat, and arms
-    /// swinging up and down, still at the top and the bottom 4 frames before each beat.
-    struct ArmsAndPelvis(Swinging);
-
-    impl WindowGenerator for ArmsAndPelvis {
-        fn window_frames(&self) -> usize {
-            150
-        }
-
-        fn generate(
-            &mut self,
-            features: &[FeatureRow],
-            keep: &[Pose],
-        ) -> Result<Vec<Pose>, GenerateError> {
-            let start = 75 * self.0.0.lock().expect("log").windows.len();
-            let mut out = self.0.generate(features, keep)?;
-            for (t, p) in out.iter_mut().enumerate().skip(keep.len()) {
-                let t = (start + t) as f64 + (BEAT_PERIOD / 2 - FIRST_BEAT + 4) as f64;
-                let phase = std::f64::consts::PI * t / BEAT_PERIOD as f64;
-                let down = (1.0 + 0.4 * phase.sin()) as f32;
-                p.rotations[Joint::LShoulder.index()] = Quat::from_rotation_z(-down);
-                p.rotations[Joint::RShoulder.index()] = Quat::from_rotation_z(down);
-            }
-            Ok(out)
-        }
-    }
-
     #[test]
     fn syncing_on_the_robot_puts_the_beats_it_shows_on_the_music() {
         // The dance's mean speed follows its pelvis, which the robot does not show; the
@@ -599,8 +588,10 @@ mod tests {
                 sync_on,
                 ..LiveConfig::default()
             };
-            let log = Arc::new(Mutex::new(Log::default()));
-            let generator = ArmsAndPelvis(Swinging(log));
+            let generator = Swinging {
+                log: Arc::default(),
+                arms: true,
+            };
             let mut maker = HopMaker::new(Box::new(generator), None, robot.clone(), &config);
             let (mut poses, mut angles, mut all) = (Vec::new(), Vec::new(), Vec::new());
             for _ in 0..6 {

@@ -23,7 +23,8 @@ const TIE: f64 = 1e-9;
 impl BeatSync {
     /// Nudge each met beat's output frame by up to [`NUDGE_FRAMES`], or drop the knot, where
     /// that raises BAS against `music_beats` between its neighbours, measured on the
-    /// retimed dance's joint positions (`source`, one per source frame). Frames before the
+    /// retimed points (`source`, one slice a source frame: the dance's joints, or the
+    /// robot's body retargeted from it). Frames before the
     /// first knot are shown as they are. The rate bounds and the shift limit still hold.
     pub(super) fn refine<P: AsRef<[Vec3]>>(
         &self,

@@ -107,11 +107,7 @@ fn main() -> anyhow::Result<()> {
                 let e = limb_error(human, &angles, axes);
                 arms += f64::from(e.arms_deg);
                 legs_err += f64::from(e.legs_deg);
-                let p = points(robot, &angles);
-                let mut all = vec![p.neck, p.head];
-                all.extend(p.arms.iter().flatten());
-                all.extend(p.legs.iter().flatten());
-                robot_points.push(all);
+                robot_points.push(points(robot, &angles).moving());
             }
             let n = trajectory.frames().max(1) as f64;
             let robot_bas = beat_align_score(&music, &kinematic_beats(&robot_points));

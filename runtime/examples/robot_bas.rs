@@ -136,18 +136,24 @@ fn main() -> anyhow::Result<()> {
         for (s, &seed) in seeds.iter().enumerate() {
             let off = common::offline_dance(&dir, samples.clone(), seed)
                 .with_context(|| format!("generating for {}", path.display()))?;
-            let shown = retargeter.motion_points(&off.motion);
-            let (robot_synced, _) = sync.apply_motion_on(&off.motion, &shown, &off.beats);
-            let on_robot = bas(&retargeter.motion_points(&robot_synced), &off.beats);
+            let unsynced = retargeter.motion_points(&off.motion);
+            let (robot_synced, _) = sync.apply_motion_on(&off.motion, &unsynced, &off.beats);
+            let robot_synced_points = retargeter.motion_points(&robot_synced);
+            let on_robot = bas(&robot_synced_points, &off.beats);
             if s == 0 {
                 let (dance_synced, _) = sync.apply_motion(&off.motion, &off.beats);
+                let dance_synced_points = retargeter.motion_points(&dance_synced);
                 let mut row = format!("| {name} |");
-                for (i, motion) in [&off.motion, &dance_synced, &robot_synced]
-                    .into_iter()
-                    .enumerate()
+                for (i, (motion, points)) in [
+                    (&off.motion, &unsynced),
+                    (&dance_synced, &dance_synced_points),
+                    (&robot_synced, &robot_synced_points),
+                ]
+                .into_iter()
+                .enumerate()
                 {
                     let dance = common::score(&motion.poses, &off.beats);
-                    let shown = bas(&retargeter.motion_points(motion), &off.beats);
+                    let shown = bas(points, &off.beats);
                     first_sums[2 * i] += dance.score - dance.chance;
                     first_sums[2 * i + 1] += shown.score - shown.chance;
                     row += &format!(" {} | {} |", cell(&dance), cell(&shown));

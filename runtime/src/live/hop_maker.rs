@@ -334,9 +334,7 @@ impl HopMaker {
         self.next += 1;
         Ok(report)
     }
-}
 
-impl HopMaker {
     fn retargeter(&self) -> Retargeter<'_> {
         Retargeter::new(
             &self.robot,

@@ -3,7 +3,8 @@
 //! robot recording) beside BAS of the generated human dance (its joints in the world, as
 //! BAS is defined), each above its chance level.
 //!
-//!     cargo run --release -p pamd --example robot_bas -- [--seconds S] [--seeds N[,N...]] SONG...
+//!     cargo run --release -p pamd --example robot_bas -- [--seconds S] [--seeds N[,N...]]
+//!         [--runs RUN[,RUN...]] SONG...
 //!
 //! First table, per song at the first seed: the offline dance (`pamd generate`'s) unsynced,
 //! synced on its own joints (the default of `pamd generate`) and synced on the robot's
@@ -12,7 +13,8 @@
 //! ([`pamd::live::replay`], lookahead and delay, synced on the robot as `pamd live` is by
 //! default; the servo goals the hops send, before the output loop's rate limits), with
 //! live ÷ offline on the means over the seeds, and lookahead synced on the dance's joints
-//! (`--beat-sync-on dance`) beside them.
+//! (`--beat-sync-on dance`) beside them. `--runs` picks other live runs: a mode, then
+//! `:dance` to sync on the dance, then `@N` for N DDIM steps a window (`delay@10`).
 
 use anyhow::Context;
 use glam::Vec3;
@@ -31,12 +33,56 @@ use std::path::{Path, PathBuf};
 #[path = "common/offline.rs"]
 mod common;
 
-/// The live runs of the second table, after offline.
-const LIVE_RUNS: [(LiveMode, SyncOn); 3] = [
-    (LiveMode::Lookahead, SyncOn::Robot),
-    (LiveMode::Delay, SyncOn::Robot),
-    (LiveMode::Lookahead, SyncOn::Dance),
-];
+/// The live runs of the second table, after offline, unless `--runs` names others.
+const LIVE_RUNS: &str = "lookahead,delay,lookahead:dance";
+
+/// One live run of the second table: `pamd live --mode M [--beat-sync-on S] [--steps N]`.
+#[derive(Debug, Clone, Copy)]
+struct LiveRun {
+    mode: LiveMode,
+    sync_on: SyncOn,
+    /// DDIM steps a window; the model's own where `None`.
+    steps: Option<usize>,
+}
+
+impl std::str::FromStr for LiveRun {
+    type Err = anyhow::Error;
+
+    fn from_str(spec: &str) -> anyhow::Result<Self> {
+        let (rest, steps) = match spec.split_once('@') {
+            Some((rest, n)) => (
+                rest,
+                Some(n.parse().with_context(|| format!("steps in {spec:?}"))?),
+            ),
+            None => (spec, None),
+        };
+        let (mode, sync_on) = rest.split_once(':').unwrap_or((rest, "robot"));
+        let parse = |what: &str, s: &str| anyhow::anyhow!("{what} {s:?} in run {spec:?}");
+        Ok(LiveRun {
+            mode: clap::ValueEnum::from_str(mode, true).map_err(|_| parse("mode", mode))?,
+            sync_on: clap::ValueEnum::from_str(sync_on, true)
+                .map_err(|_| parse("sync on", sync_on))?,
+            steps,
+        })
+    }
+}
+
+impl std::fmt::Display for LiveRun {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mode = match self.mode {
+            LiveMode::Lookahead => "lookahead",
+            LiveMode::Delay => "delay",
+        };
+        write!(f, "{mode}")?;
+        if self.sync_on == SyncOn::Dance {
+            write!(f, ", synced on the dance")?;
+        }
+        match self.steps {
+            Some(n) => write!(f, ", {n} steps"),
+            None => Ok(()),
+        }
+    }
+}
 
 /// "score − chance" as a cell.
 fn cell(a: &BeatAlignment) -> String {
@@ -58,22 +104,24 @@ fn bas<P: AsRef<[Vec3]>>(points: &[P], beats: &[usize]) -> BeatAlignment {
     beat_alignment(points, &beats, 0)
 }
 
-/// The robot's BAS over a live replay of `samples` in `mode`, syncing on `sync_on`.
+/// The robot's BAS over a live replay of `samples` as `run` makes it.
 fn live_bas(
     dir: &Path,
     robot: &Robot,
     samples: &[f32],
     beats: &[usize],
     seed: u64,
-    mode: LiveMode,
-    sync_on: SyncOn,
+    run: LiveRun,
 ) -> anyhow::Result<BeatAlignment> {
     let config = LiveConfig {
-        mode,
-        sync_on,
+        mode: run.mode,
+        sync_on: run.sync_on,
         ..LiveConfig::default()
     };
-    let windows = ModelWindows::load(dir, Threads(1), seed)?;
+    let mut windows = ModelWindows::load(dir, Threads(1), seed)?;
+    if let Some(steps) = run.steps {
+        windows.set_steps(steps)?;
+    }
     let mut maker = HopMaker::new(Box::new(windows), None, robot.clone(), &config);
     let live = replay(samples, &mut maker, config)?;
     let points: Vec<_> = live
@@ -87,25 +135,20 @@ fn live_bas(
 fn main() -> anyhow::Result<()> {
     let mut seconds = 60.0f64;
     let mut seeds = vec![0u64];
+    let mut runs: Vec<LiveRun> = parse_list(LIVE_RUNS)?;
     let mut songs: Vec<PathBuf> = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
         match arg.as_str() {
             "--seconds" => seconds = args.next().context("--seconds S")?.parse()?,
-            "--seeds" => {
-                seeds = args
-                    .next()
-                    .context("--seeds N[,N...]")?
-                    .split(',')
-                    .map(str::parse)
-                    .collect::<Result<_, _>>()?
-            }
+            "--seeds" => seeds = parse_list(&args.next().context("--seeds N[,N...]")?)?,
+            "--runs" => runs = parse_list(&args.next().context("--runs RUN[,RUN...]")?)?,
             _ => songs.push(arg.into()),
         }
     }
     anyhow::ensure!(
-        !songs.is_empty() && !seeds.is_empty(),
-        "usage: robot_bas [--seconds S] [--seeds N[,N...]] SONG..."
+        !songs.is_empty() && !seeds.is_empty() && !runs.is_empty(),
+        "usage: robot_bas [--seconds S] [--seeds N[,N...]] [--runs RUN[,RUN...]] SONG..."
     );
     let robot = pamd::robot::load("op3")?;
     let retargeter = Retargeter::new(&robot, Options::default());
@@ -123,16 +166,16 @@ fn main() -> anyhow::Result<()> {
         "| song | dance, unsynced | robot, unsynced | dance, synced on it | robot, dance synced | dance, synced on the robot | robot, synced on it |"
     );
     println!("|---|---|---|---|---|---|---|");
-    // Per song: the robot's BAS offline, lookahead, delay, lookahead synced on the dance;
-    // each the sum over seeds of score and of chance.
-    let mut live_rows: Vec<(String, [[f64; 2]; 4])> = Vec::new();
+    // Per song: the robot's BAS offline, then in each live run; each the sum over seeds of
+    // score and of chance.
+    let mut live_rows: Vec<(String, Vec<[f64; 2]>)> = Vec::new();
     let mut first_sums = [0.0f64; 6];
     for path in &songs {
         let name = path
             .file_stem()
             .map_or(String::new(), |n| n.to_string_lossy().into());
         let samples = common::load_excerpt(path, seconds)?;
-        let mut sums = [[0.0f64; 2]; 4];
+        let mut sums = vec![[0.0f64; 2]; 1 + runs.len()];
         for (s, &seed) in seeds.iter().enumerate() {
             let off = common::offline_dance(&dir, samples.clone(), seed)
                 .with_context(|| format!("generating for {}", path.display()))?;
@@ -160,12 +203,11 @@ fn main() -> anyhow::Result<()> {
                 }
                 println!("{row}");
             }
-            let mut runs = vec![on_robot];
-            for (mode, sync_on) in LIVE_RUNS {
-                let live = live_bas(&dir, &robot, &samples, &off.beats, seed, mode, sync_on);
-                runs.push(live?);
+            let mut scores = vec![on_robot];
+            for &run in &runs {
+                scores.push(live_bas(&dir, &robot, &samples, &off.beats, seed, run)?);
             }
-            for (sum, run) in sums.iter_mut().zip(&runs) {
+            for (sum, run) in sums.iter_mut().zip(&scores) {
                 sum[0] += run.score;
                 sum[1] += run.chance;
             }
@@ -181,20 +223,23 @@ fn main() -> anyhow::Result<()> {
 
     let k = seeds.len() as f64;
     println!("\nThe robot's BAS, means over the seeds (live ÷ offline on BAS itself):\n");
-    println!(
-        "| song | offline, synced on the robot | lookahead | ratio | delay | ratio | lookahead, synced on the dance | ratio |"
-    );
-    println!("|---|---|---|---|---|---|---|---|");
-    let mut met = [0usize; 3];
+    let header: String = runs.iter().map(|r| format!(" {r} | ratio |")).collect();
+    println!("| song | offline, synced on the robot |{header}");
+    println!("|---|---|{}", "---|---|".repeat(runs.len()));
+    let mut met = vec![0usize; runs.len()];
     for (name, sums) in &live_rows {
-        let [off, rest @ ..] = sums.map(|[score, chance]| (score / k, chance / k));
+        let means: Vec<(f64, f64)> = sums
+            .iter()
+            .map(|[score, chance]| (score / k, chance / k))
+            .collect();
+        let (off, rest) = (means[0], &means[1..]);
         let mut row = format!(
             "| {name} | {:.3} − {:.3} = {:+.3} |",
             off.0,
             off.1,
             off.0 - off.1
         );
-        for (i, (score, chance)) in rest.into_iter().enumerate() {
+        for (i, &(score, chance)) in rest.iter().enumerate() {
             let ratio = score / off.0;
             met[i] += usize::from(ratio >= 0.9);
             row += &format!(
@@ -205,14 +250,25 @@ fn main() -> anyhow::Result<()> {
         }
         println!("{row}");
     }
-    println!(
-        "\nSongs at 90% of offline or more: lookahead {}/{}, delay {}/{}, lookahead synced on the dance {}/{}.",
-        met[0],
-        live_rows.len(),
-        met[1],
-        live_rows.len(),
-        met[2],
-        live_rows.len()
-    );
+    let met: Vec<String> = runs
+        .iter()
+        .zip(&met)
+        .map(|(run, n)| format!("{run} {n}/{}", live_rows.len()))
+        .collect();
+    println!("\nSongs at 90% of offline or more: {}.", met.join("; "));
     Ok(())
+}
+
+/// The comma-separated items of `list`.
+fn parse_list<T: std::str::FromStr>(list: &str) -> anyhow::Result<Vec<T>>
+where
+    T::Err: Into<anyhow::Error>,
+{
+    list.split(',')
+        .map(|item| {
+            item.parse()
+                .map_err(Into::into)
+                .with_context(|| format!("{item:?}"))
+        })
+        .collect()
 }

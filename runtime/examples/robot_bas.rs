@@ -32,6 +32,9 @@ use std::path::{Path, PathBuf};
 
 #[path = "common/offline.rs"]
 mod common;
+#[path = "common/seeds.rs"]
+mod seeds;
+use seeds::bootstrap_ratio;
 
 /// The live runs of the second table, after offline, unless `--runs` names others.
 const LIVE_RUNS: &str = "lookahead,delay,lookahead:dance";
@@ -166,16 +169,15 @@ fn main() -> anyhow::Result<()> {
         "| song | dance, unsynced | robot, unsynced | dance, synced on it | robot, dance synced | dance, synced on the robot | robot, synced on it |"
     );
     println!("|---|---|---|---|---|---|---|");
-    // Per song: the robot's BAS offline, then in each live run; each the sum over seeds of
-    // score and of chance.
-    let mut live_rows: Vec<(String, Vec<[f64; 2]>)> = Vec::new();
+    // Per song and seed: the robot's BAS offline, then in each live run.
+    let mut live_rows: Vec<(String, Vec<Vec<BeatAlignment>>)> = Vec::new();
     let mut first_sums = [0.0f64; 6];
     for path in &songs {
         let name = path
             .file_stem()
             .map_or(String::new(), |n| n.to_string_lossy().into());
         let samples = common::load_excerpt(path, seconds)?;
-        let mut sums = vec![[0.0f64; 2]; 1 + runs.len()];
+        let mut per_seed = Vec::new();
         for (s, &seed) in seeds.iter().enumerate() {
             let off = common::offline_dance(&dir, samples.clone(), seed)
                 .with_context(|| format!("generating for {}", path.display()))?;
@@ -207,12 +209,9 @@ fn main() -> anyhow::Result<()> {
             for &run in &runs {
                 scores.push(live_bas(&dir, &robot, &samples, &off.beats, seed, run)?);
             }
-            for (sum, run) in sums.iter_mut().zip(&scores) {
-                sum[0] += run.score;
-                sum[1] += run.chance;
-            }
+            per_seed.push(scores);
         }
-        live_rows.push((name, sums));
+        live_rows.push((name, per_seed));
     }
     let n = songs.len() as f64;
     let means: Vec<String> = first_sums
@@ -222,15 +221,20 @@ fn main() -> anyhow::Result<()> {
     println!("| mean | {} |", means.join(" | "));
 
     let k = seeds.len() as f64;
-    println!("\nThe robot's BAS, means over the seeds (live ÷ offline on BAS itself):\n");
+    println!(
+        "\nThe robot's BAS, means over the seeds (live ÷ offline on BAS itself, with its 90% bootstrap interval over the seeds):\n"
+    );
     let header: String = runs.iter().map(|r| format!(" {r} | ratio |")).collect();
     println!("| song | offline, synced on the robot |{header}");
     println!("|---|---|{}", "---|---|".repeat(runs.len()));
     let mut met = vec![0usize; runs.len()];
-    for (name, sums) in &live_rows {
-        let means: Vec<(f64, f64)> = sums
-            .iter()
-            .map(|[score, chance]| (score / k, chance / k))
+    for (name, per_seed) in &live_rows {
+        let means: Vec<(f64, f64)> = (0..=runs.len())
+            .map(|r| {
+                let sum =
+                    |f: fn(&BeatAlignment) -> f64| per_seed.iter().map(|s| f(&s[r])).sum::<f64>();
+                (sum(|a| a.score) / k, sum(|a| a.chance) / k)
+            })
             .collect();
         let (off, rest) = (means[0], &means[1..]);
         let mut row = format!(
@@ -242,10 +246,17 @@ fn main() -> anyhow::Result<()> {
         for (i, &(score, chance)) in rest.iter().enumerate() {
             let ratio = score / off.0;
             met[i] += usize::from(ratio >= 0.9);
+            let pairs: Vec<[f64; 2]> = per_seed
+                .iter()
+                .map(|s| [s[0].score, s[1 + i].score])
+                .collect();
+            let (lo, hi) = bootstrap_ratio(&pairs);
             row += &format!(
-                " {score:.3} − {chance:.3} = {:+.3} | {:.0}% |",
+                " {score:.3} − {chance:.3} = {:+.3} | {:.0}% ({:.0}–{:.0}%) |",
                 score - chance,
-                100.0 * ratio
+                100.0 * ratio,
+                100.0 * lo,
+                100.0 * hi
             );
         }
         println!("{row}");

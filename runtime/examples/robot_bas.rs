@@ -4,7 +4,7 @@
 //! BAS is defined), each above its chance level.
 //!
 //!     cargo run --release -p pamd --example robot_bas -- [--seconds S] [--seeds N[,N...]]
-//!         [--runs RUN[,RUN...]] SONG...
+//!         [--runs RUN[,RUN...]] [--servos] SONG...
 //!
 //! First table, per song at the first seed: the offline dance (`pamd generate`'s) unsynced,
 //! synced on its own joints (the default of `pamd generate`) and synced on the robot's
@@ -15,20 +15,30 @@
 //! live ÷ offline on the means over the seeds, and lookahead synced on the dance's joints
 //! (`--beat-sync-on dance`) beside them. `--runs` picks other live runs: a mode, then
 //! `:dance` to sync on the dance, then `@N` for N DDIM steps a window (`delay@10`).
+//! `--servos` scores the second table on what the robot did instead of the goals: each
+//! offline and live dance is played by the output loop (rate limits included) on the
+//! simulated servos at simulated time, and scored from their read-back as `pamd eval
+//! --record` scores a recording.
 
 use anyhow::Context;
 use glam::Vec3;
+use pamd::bus::sim::SimTransport;
+use pamd::bus::{BusConfig, ProtocolBus};
 use pamd::eval::bas::{BeatAlignment, beat_alignment};
+use pamd::eval::robot_beats::robot_alignment;
 use pamd::live::hop_maker::HopMaker;
 use pamd::live::replay::replay;
 use pamd::live::{LiveConfig, LiveMode, SyncOn};
 use pamd::model::Threads;
+use pamd::motion::Fps;
 use pamd::motion::beat_sync::{BeatSync, WHOLE_DANCE_SKATE_WEIGHT};
+use pamd::playback::{Hooks, PlayConfig, Player, Recording, VirtualClock};
 use pamd::retarget::robot_fk::moving_points;
-use pamd::retarget::{Options, Retargeter};
+use pamd::retarget::{Options, Retargeter, RobotTrajectory};
 use pamd::robot::Robot;
 use pamd::sampler::live::ModelWindows;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 
 #[path = "common/offline.rs"]
 mod common;
@@ -107,7 +117,32 @@ fn bas<P: AsRef<[Vec3]>>(points: &[P], beats: &[usize]) -> BeatAlignment {
     beat_alignment(points, &beats, 0)
 }
 
-/// The robot's BAS over a live replay of `samples` as `run` makes it.
+/// The robot's BAS of `trajectory` played by the output loop on the simulated servos at
+/// simulated time, from their read-back.
+fn servo_bas(
+    robot: &Robot,
+    trajectory: &mut RobotTrajectory,
+    beats: &[usize],
+) -> anyhow::Result<BeatAlignment> {
+    let config = PlayConfig::default();
+    let ticks = ((trajectory.duration_s() + 25.0) * config.rate_hz) as usize;
+    let mut recording = Recording::with_capacity(robot.joints.len(), ticks);
+    let transport = SimTransport::new(robot.sim_bus()?);
+    let mut bus = ProtocolBus::new(transport, BusConfig::new(robot.protocol));
+    robot.apply_goal_limits(&mut bus)?;
+    let stop = AtomicBool::new(false);
+    let hooks = Hooks {
+        stop: &stop,
+        record: Some(&mut recording),
+        on_dance_start: None,
+    };
+    Player::new(robot, ticks).run(&mut bus, &mut VirtualClock, trajectory, &config, hooks)?;
+    let read = recording.read_back(robot, config.rate_hz, "robot_bas");
+    Ok(robot_alignment(&read, robot, beats, 0)?)
+}
+
+/// The robot's BAS over a live replay of `samples` as `run` makes it: of its servo goals,
+/// or with `servos` of the simulated servos' read-back ([`servo_bas`]).
 fn live_bas(
     dir: &Path,
     robot: &Robot,
@@ -115,6 +150,7 @@ fn live_bas(
     beats: &[usize],
     seed: u64,
     run: LiveRun,
+    servos: bool,
 ) -> anyhow::Result<BeatAlignment> {
     let config = LiveConfig {
         mode: run.mode,
@@ -127,6 +163,15 @@ fn live_bas(
     }
     let mut maker = HopMaker::new(Box::new(windows), None, robot.clone(), &config);
     let live = replay(samples, &mut maker, config)?;
+    if servos {
+        let n = robot.joints.len();
+        let columns: Vec<Vec<f32>> = (0..n)
+            .map(|j| live.angles.chunks(n).map(|frame| frame[j]).collect())
+            .collect();
+        let names = robot.joints.iter().map(|j| j.name.clone()).collect();
+        let mut trajectory = RobotTrajectory::from_columns(Fps::CONTRACT, names, &columns);
+        return servo_bas(robot, &mut trajectory, beats);
+    }
     let points: Vec<_> = live
         .angles
         .chunks(robot.joints.len())
@@ -139,6 +184,7 @@ fn main() -> anyhow::Result<()> {
     let mut seconds = 60.0f64;
     let mut seeds = vec![0u64];
     let mut runs: Vec<LiveRun> = parse_list(LIVE_RUNS)?;
+    let mut servos = false;
     let mut songs: Vec<PathBuf> = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
@@ -146,12 +192,13 @@ fn main() -> anyhow::Result<()> {
             "--seconds" => seconds = args.next().context("--seconds S")?.parse()?,
             "--seeds" => seeds = parse_list(&args.next().context("--seeds N[,N...]")?)?,
             "--runs" => runs = parse_list(&args.next().context("--runs RUN[,RUN...]")?)?,
+            "--servos" => servos = true,
             _ => songs.push(arg.into()),
         }
     }
     anyhow::ensure!(
         !songs.is_empty() && !seeds.is_empty() && !runs.is_empty(),
-        "usage: robot_bas [--seconds S] [--seeds N[,N...]] [--runs RUN[,RUN...]] SONG..."
+        "usage: robot_bas [--seconds S] [--seeds N[,N...]] [--runs RUN[,RUN...]] [--servos] SONG..."
     );
     let robot = pamd::robot::load("op3")?;
     let retargeter = Retargeter::new(&robot, Options::default());
@@ -184,7 +231,11 @@ fn main() -> anyhow::Result<()> {
             let unsynced = retargeter.motion_points(&off.motion);
             let (robot_synced, _) = sync.apply_motion_on(&off.motion, &unsynced, &off.beats);
             let robot_synced_points = retargeter.motion_points(&robot_synced);
-            let on_robot = bas(&robot_synced_points, &off.beats);
+            let on_robot = if servos {
+                servo_bas(&robot, &mut retargeter.motion(&robot_synced), &off.beats)?
+            } else {
+                bas(&robot_synced_points, &off.beats)
+            };
             if s == 0 {
                 let (dance_synced, _) = sync.apply_motion(&off.motion, &off.beats);
                 let dance_synced_points = retargeter.motion_points(&dance_synced);
@@ -207,7 +258,8 @@ fn main() -> anyhow::Result<()> {
             }
             let mut scores = vec![on_robot];
             for &run in &runs {
-                scores.push(live_bas(&dir, &robot, &samples, &off.beats, seed, run)?);
+                let live = live_bas(&dir, &robot, &samples, &off.beats, seed, run, servos);
+                scores.push(live?);
             }
             per_seed.push(scores);
         }
@@ -221,8 +273,13 @@ fn main() -> anyhow::Result<()> {
     println!("| mean | {} |", means.join(" | "));
 
     let k = seeds.len() as f64;
+    let scored = if servos {
+        "the simulated servos' read-back after the output loop"
+    } else {
+        "the servo goals"
+    };
     println!(
-        "\nThe robot's BAS, means over the seeds (live ÷ offline on BAS itself, with its 90% bootstrap interval over the seeds):\n"
+        "\nThe robot's BAS on {scored}, means over the seeds (live ÷ offline on BAS itself, with its 90% bootstrap interval over the seeds):\n"
     );
     let header: String = runs.iter().map(|r| format!(" {r} | ratio |")).collect();
     println!("| song | offline, synced on the robot |{header}");

@@ -141,7 +141,12 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         dance.iter().map(fk::joint_positions).collect();
     let bas = beat_alignment(&points, &beat_frames, crate::eval::dance::CHANCE_SEED);
     recording.set_music_at_dance_start(music_at_start);
-    let robot_bas = robot_alignment_of(&recording, &robot, play.rate_hz, &beat_frames)?;
+    let robot_bas = crate::eval::robot_beats::robot_alignment(
+        &recording.read_back(&robot, play.rate_hz, "pamd demo"),
+        &robot,
+        &beat_frames,
+        crate::eval::dance::CHANCE_SEED,
+    )?;
     let mut outside = 0usize;
     for i in 0..recording.len() {
         for (g, joint) in recording.goal_row(i).iter().zip(&robot.joints) {
@@ -218,27 +223,4 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
 /// Windows a dance of this length took (150 frames, then 75 a window).
 fn pipeline_windows(motion: &Motion) -> usize {
     1 + motion.poses.len().saturating_sub(150).div_ceil(75)
-}
-
-/// BAS of what the simulated robot did, as `pamd eval --record` scores a recording: the
-/// recording is written to a temporary file and read back the way that command reads it.
-fn robot_alignment_of(
-    recording: &Recording,
-    robot: &crate::robot::Robot,
-    rate_hz: f64,
-    beats: &[usize],
-) -> anyhow::Result<crate::eval::bas::BeatAlignment> {
-    let path = std::env::temp_dir().join(format!("pamd-demo-{}.npz", std::process::id()));
-    recording
-        .save(&path, robot, rate_hz, "pamd demo")
-        .with_context(|| format!("writing {}", path.display()))?;
-    let read = crate::eval::tracking::read_recording(&path);
-    let _ = std::fs::remove_file(&path);
-    let rec = read.with_context(|| format!("reading {}", path.display()))?;
-    Ok(crate::eval::robot_beats::robot_alignment(
-        &rec,
-        robot,
-        beats,
-        crate::eval::dance::CHANCE_SEED,
-    )?)
 }

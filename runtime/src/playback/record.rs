@@ -8,6 +8,7 @@
 
 use super::player::Phase;
 use crate::bus::{Goal, Ticks};
+use crate::eval::tracking::RobotRecording;
 use crate::motion::MotionError;
 use crate::robot::Robot;
 use std::path::Path;
@@ -103,20 +104,6 @@ impl Recording {
     ) -> Result<(), MotionError> {
         let n = self.len();
         let j = self.joints;
-        let to_rad = |ticks: &[f32]| -> Vec<f32> {
-            ticks
-                .chunks(j.max(1))
-                .flat_map(|row| {
-                    row.iter().zip(&robot.joints).map(|(&t, joint)| {
-                        if t.is_nan() {
-                            f32::NAN
-                        } else {
-                            joint.from_ticks(Ticks(t as i32)).0
-                        }
-                    })
-                })
-                .collect()
-        };
         let ids: Vec<f32> = robot.joints.iter().map(|jt| f32::from(jt.id.0)).collect();
         let meta = format!(
             "{{\"robot\":{:?},\"joints\":[{}],\"rate_hz\":{rate_hz},\"source\":{:?},\"dropped_rows\":{},\"music_at_dance_start_s\":{}}}",
@@ -131,7 +118,10 @@ impl Recording {
             self.dropped,
             self.music_at_dance_start_s
         );
-        let (goal_rad, present_rad) = (to_rad(&self.goal), to_rad(&self.present));
+        let (goal_rad, present_rad) = (
+            self.radians(robot, &self.goal),
+            self.radians(robot, &self.present),
+        );
         use crate::motion::io::npz::{Member, write};
         write(
             path,
@@ -146,5 +136,89 @@ impl Recording {
                 ("meta", Member::U8(meta.as_bytes())),
             ],
         )
+    }
+
+    /// The recording as `pamd eval` reads it back from [`Self::save`]'s file, without the
+    /// file: for scoring a run made in the same process.
+    pub fn read_back(&self, robot: &Robot, rate_hz: f64, source: &str) -> RobotRecording {
+        RobotRecording {
+            path: source.into(),
+            t_s: self.t.clone(),
+            phase: self.phase.iter().map(|&p| p as u8).collect(),
+            joints: self.joints,
+            goal_ticks: self.goal.clone(),
+            goal_rad: self.radians(robot, &self.goal),
+            present_rad: self.radians(robot, &self.present),
+            robot: Some(robot.name.clone()),
+            joint_names: robot.joints.iter().map(|j| j.name.clone()).collect(),
+            rate_hz: Some(rate_hz),
+            music_at_dance_start_s: self.music_at_dance_start_s,
+        }
+    }
+
+    /// Rows of `ticks` in the joint frame, radians (NaN stays NaN).
+    fn radians(&self, robot: &Robot, ticks: &[f32]) -> Vec<f32> {
+        ticks
+            .chunks(self.joints.max(1))
+            .flat_map(|row| {
+                row.iter().zip(&robot.joints).map(|(&t, joint)| {
+                    if t.is_nan() {
+                        f32::NAN
+                    } else {
+                        joint.from_ticks(Ticks(t as i32)).0
+                    }
+                })
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn read_back_is_what_eval_reads_from_the_saved_file() {
+        let robot = crate::robot::load("op3").expect("op3");
+        let mut rec = Recording::with_capacity(robot.joints.len(), 4);
+        let goals = |offset: i32| -> Vec<Goal> {
+            robot
+                .joints
+                .iter()
+                .map(|j| Goal {
+                    id: j.id,
+                    position: Ticks(2048 + offset),
+                })
+                .collect()
+        };
+        let present: Vec<Ticks> = (0..robot.joints.len())
+            .map(|i| Ticks(2000 + i as i32))
+            .collect();
+        rec.push(Duration::from_millis(10), Phase::SoftStart, &goals(0), None);
+        rec.push(
+            Duration::from_millis(20),
+            Phase::Dance,
+            &goals(40),
+            Some(&present),
+        );
+        rec.set_music_at_dance_start(1.25);
+        let path = std::env::temp_dir().join(format!("pamd-read-back-{}.npz", std::process::id()));
+        rec.save(&path, &robot, 100.0, "test").expect("save");
+        let saved = crate::eval::tracking::read_recording(&path);
+        let _ = std::fs::remove_file(&path);
+        let saved = saved.expect("read");
+        let back = rec.read_back(&robot, 100.0, "test");
+        assert_eq!(back.t_s, saved.t_s);
+        assert_eq!(back.phase, saved.phase);
+        assert_eq!(back.goal_ticks, saved.goal_ticks);
+        assert_eq!(back.goal_rad, saved.goal_rad);
+        // NaN where the first row read nothing back, the same radians after.
+        let n = robot.joints.len();
+        assert!(back.present_rad[..n].iter().all(|r| r.is_nan()));
+        assert_eq!(back.present_rad[n..], saved.present_rad[n..]);
+        assert_eq!(back.robot, saved.robot);
+        assert_eq!(back.joint_names, saved.joint_names);
+        assert_eq!(back.rate_hz, saved.rate_hz);
+        assert_eq!(back.music_at_dance_start_s, saved.music_at_dance_start_s);
     }
 }

@@ -23,7 +23,6 @@
 use anyhow::Context;
 use glam::Vec3;
 use pamd::bus::sim::SimTransport;
-use pamd::bus::{BusConfig, ProtocolBus};
 use pamd::eval::bas::{BeatAlignment, beat_alignment};
 use pamd::eval::robot_beats::robot_alignment;
 use pamd::live::hop_maker::HopMaker;
@@ -127,9 +126,7 @@ fn servo_bas(
     let config = PlayConfig::default();
     let ticks = ((trajectory.duration_s() + 25.0) * config.rate_hz) as usize;
     let mut recording = Recording::with_capacity(robot.joints.len(), ticks);
-    let transport = SimTransport::new(robot.sim_bus()?);
-    let mut bus = ProtocolBus::new(transport, BusConfig::new(robot.protocol));
-    robot.apply_goal_limits(&mut bus)?;
+    let mut bus = robot.bus(SimTransport::new(robot.sim_bus()?))?;
     let stop = AtomicBool::new(false);
     let hooks = Hooks {
         stop: &stop,

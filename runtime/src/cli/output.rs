@@ -4,7 +4,6 @@
 use crate::bus::link::{LinkBus, LinkOptions, SerialLink, link_device};
 use crate::bus::serial::SerialTransport;
 use crate::bus::sim::SimTransport;
-use crate::bus::{BusConfig, ProtocolBus};
 use crate::playback::realtime::{LOOP_PRIORITY, RealTime};
 use crate::playback::{
     Hooks, PlayConfig, PlayReport, Player, SimWallClock, Targets, VirtualClock, WallClock,
@@ -71,9 +70,8 @@ pub fn run_player(
         Output::Sim { fast } => {
             let transport =
                 SimTransport::new(robot.sim_bus().context("building the simulated servos")?);
-            let mut bus = ProtocolBus::new(transport, BusConfig::new(robot.protocol));
-            robot
-                .apply_goal_limits(&mut bus)
+            let mut bus = robot
+                .bus(transport)
                 .context("setting goal limits on the simulated bus")?;
             if *fast {
                 player.run(&mut bus, &mut VirtualClock, targets, config, hooks)?
@@ -93,9 +91,8 @@ pub fn run_player(
         Output::Serial(port) => {
             let transport = SerialTransport::open(port, robot.baud)
                 .with_context(|| format!("opening {port} at {} baud", robot.baud))?;
-            let mut bus = ProtocolBus::new(transport, BusConfig::new(robot.protocol));
-            robot
-                .apply_goal_limits(&mut bus)
+            let mut bus = robot
+                .bus(transport)
                 .with_context(|| format!("setting goal limits on {port}"))?;
             let _rt = realtime(config);
             player.run(&mut bus, &mut WallClock::start(), targets, config, hooks)?

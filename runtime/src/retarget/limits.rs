@@ -124,12 +124,15 @@ pub fn fit_rates(x: &mut [f32], fps: f64, max_velocity: f32, max_accel: f32) {
     }
 }
 
-/// A second-order limiter: follows a target without exceeding a speed or an acceleration,
-/// and brakes early enough not to overshoot a still target. Allocation-free; one per joint.
+/// A second-order limiter: moves with a target and closes any gap without exceeding a speed
+/// or an acceleration, braking early enough not to overshoot a still target. A target
+/// within the limits is followed without lag, so the robot turns when the dance does.
+/// Allocation-free; one per joint.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RateLimiter {
     position: f32,
     velocity: f32,
+    last_target: f32,
     max_velocity: f32,
     max_accel: f32,
 }
@@ -140,9 +143,15 @@ impl RateLimiter {
         RateLimiter {
             position,
             velocity: 0.0,
+            last_target: position,
             max_velocity: max_velocity.abs(),
             max_accel: max_accel.abs(),
         }
+    }
+
+    /// The same limits, at rest at `position`.
+    pub fn restarted(&self, position: f32) -> Self {
+        RateLimiter::new(position, self.max_velocity, self.max_accel)
     }
 
     /// The present output, radians.
@@ -155,12 +164,19 @@ impl RateLimiter {
         if dt.is_nan() || dt <= 0.0 || !target.is_finite() {
             return self.position;
         }
-        let error = target - self.position;
-        // The fastest speed from which decelerating by a·dt per step still stops at the
-        // target: v²/2a + v·dt/2 = |error|.
+        // Move with the target and close the gap it left last tick on top of that, so a
+        // moving target is followed without lag: braking toward where the target is now
+        // would trail a joint moving at v by v / 2a, which for a dance is frames.
+        let target_velocity =
+            ((target - self.last_target) / dt).clamp(-self.max_velocity, self.max_velocity);
+        let gap = self.last_target - self.position;
+        self.last_target = target;
+        // The fastest closing speed from which decelerating by a·dt per step still meets
+        // the target: v²/2a + v·dt/2 = |gap|.
         let a_dt = self.max_accel * dt;
-        let braking = a_dt * ((0.25 + 2.0 * error.abs() / (a_dt * dt)).sqrt() - 0.5);
-        let wanted = error.signum() * braking.min(self.max_velocity).min(error.abs() / dt);
+        let braking = a_dt * ((0.25 + 2.0 * gap.abs() / (a_dt * dt)).sqrt() - 0.5);
+        let closing = gap.signum() * braking.min(gap.abs() / dt);
+        let wanted = (target_velocity + closing).clamp(-self.max_velocity, self.max_velocity);
         let dv = self.max_accel * dt;
         self.velocity = wanted.clamp(self.velocity - dv, self.velocity + dv);
         self.position += self.velocity * dt;
@@ -233,6 +249,28 @@ mod tests {
             prev_v = v;
         }
         assert!((prev + 0.5).abs() < 1e-3);
+    }
+
+    #[test]
+    fn limiter_follows_a_move_within_its_limits_without_lag() {
+        // A 1 Hz swing of ±0.5 rad peaks at 3.1 rad/s and 19.7 rad/s², inside 4 and 40.
+        let (dt, vmax, amax) = (0.01f32, 4.0f32, 40.0f32);
+        let swing = |k: usize| 0.5 * (std::f32::consts::TAU * k as f32 * dt).sin();
+        let mut lim = RateLimiter::new(0.0, vmax, amax);
+        let (mut prev, mut prev_v, mut worst) = (0.0f32, 0.0f32, 0.0f32);
+        for k in 1..400 {
+            let y = lim.step(swing(k), dt);
+            let v = (y - prev) / dt;
+            assert!(v.abs() <= vmax + 1e-4, "speed {v} at {k}");
+            assert!(((v - prev_v) / dt).abs() <= amax + 1e-2, "accel at {k}");
+            if k >= 50 {
+                worst = worst.max((y - swing(k)).abs());
+            }
+            (prev, prev_v) = (y, v);
+        }
+        // Braking toward each tick's target as if it stood still would trail the swing by
+        // v² / 2a ≈ 0.12 rad at its fastest.
+        assert!(worst < 0.005, "trails the swing by up to {worst} rad");
     }
 
     #[test]

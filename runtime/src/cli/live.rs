@@ -216,6 +216,7 @@ pub fn run_with(
         beat_sync: (!args.no_beat_sync).then(BeatSync::default),
         sync_on: args.beat_sync_on,
         retrack_beats: !args.no_retrack,
+        loop_rate_hz: args.rate,
         ..LiveConfig::default()
     };
     let stop = Arc::new(AtomicBool::new(false));

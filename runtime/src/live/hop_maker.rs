@@ -4,6 +4,11 @@
 //! retargeting. The generation thread runs it when a hop is due;
 //! [`super::replay`] runs it on a song without the clock.
 //!
+//! A hop's servo angles are fitted to the joints' speed and acceleration limits as a whole
+//! dance is ([`Retargeter::fit_rates`]), seeing the frames sent before them, and sync on the
+//! robot times the window by those angles played through the output loop's rate limiters
+//! ([`super::loop_model`]): by what the servos will do, not by motion they cannot make.
+//!
 //! A window's last [`PREVIEW_FRAMES`] are not played with its hop: beat sync sees them, so
 //! a hop's last speed minima are measured with the frames that follow them, and a hop may
 //! end ahead into them. They are kept, from the first one not shown, as the start of the
@@ -11,6 +16,7 @@
 
 use super::generator::{GenerateError, WindowGenerator};
 use super::lookahead::window_features;
+use super::loop_model::LoopModel;
 use super::pipeline::SyncOn;
 use super::plausibility::{PlausibilityMonitor, WindowVerdict};
 use super::seam::{SeamGap, ease_seam};
@@ -21,7 +27,7 @@ use crate::features::{BEAT, FRAME_RATE, events};
 use crate::motion::beat_sync::{BeatSync, Synced};
 use crate::motion::{Pose, fk};
 use crate::retarget::human::HumanFrame;
-use crate::retarget::robot_fk::MOVING_POINTS;
+use crate::retarget::robot_fk::{MOVING_POINTS, moving_points};
 use crate::retarget::stance::StanceReference;
 use crate::retarget::{LegMode, Options, Retargeter};
 use crate::robot::Robot;
@@ -53,6 +59,13 @@ pub struct HopReport {
 /// replay's BAS over nine songs, two seeds and both modes peaked here: 10, 20, 30 and 40
 /// frames gave +0.052, +0.072, +0.076 and +0.066 above chance (`examples/live_replay`).
 pub const PREVIEW_FRAMES: usize = 30;
+
+/// Frames sent before a hop that its rate fitting sees (the fit's one-second mean).
+const FIT_CONTEXT: usize = 30;
+
+/// Frames over which a hop's fitted angles meet the last ones sent (smoothstep, so the
+/// joints' speed does not step at the seam).
+const FIT_SEAM_FRAMES: usize = 30;
 
 /// Which frames each hop plays. Window k covers frames [k·hop, k·hop + window). Hop 0 plays
 /// the first window but its last [`PREVIEW_FRAMES`]; hop k > 0 plays the `hop` frames of
@@ -113,6 +126,10 @@ pub struct HopMaker {
     keep: Vec<Pose>,
     /// Every frame played so far, for the stance reference.
     humans: Vec<HumanFrame>,
+    /// The output loop's rate limiters after the frames sent, for sync on the robot.
+    loop_model: LoopModel,
+    /// The last [`FIT_CONTEXT`] frames of servo angles sent, frames × joints.
+    sent: Vec<f32>,
     /// The beats sync aimed each hop at in the frames it played, music frames.
     aimed: Vec<usize>,
     /// Each inpainted hop's seam gap, before easing.
@@ -142,6 +159,7 @@ impl HopMaker {
         config: &LiveConfig,
     ) -> Self {
         HopMaker {
+            loop_model: LoopModel::new(&robot, config.loop_rate_hz, FRAME_RATE),
             generator,
             monitor,
             sync: config.beat_sync,
@@ -153,6 +171,7 @@ impl HopMaker {
             ease_seams: config.ease_seams,
             keep: Vec::new(),
             humans: Vec::new(),
+            sent: Vec::new(),
             aimed: Vec::new(),
             seams: Vec::new(),
             aim: None,
@@ -288,7 +307,7 @@ impl HopMaker {
                         sync.apply_between(&window_poses, &beats, played.start, played.end)
                     }
                     SyncOn::Robot => {
-                        let shown = self.robot_points(&window_poses);
+                        let shown = self.robot_points(&window_poses, played.start);
                         sync.apply_between_on(
                             &window_poses,
                             &shown,
@@ -330,6 +349,18 @@ impl HopMaker {
         {
             retargeter.limited_frame(h, &reference, out);
         }
+        // The frames after the last one shown, which the next hop starts with, let the fit
+        // see where the dance goes.
+        let mut ahead = vec![0.0f32; (window - unshown) * joints];
+        for (p, out) in window_poses[unshown..].iter().zip(ahead.chunks_mut(joints)) {
+            let human = HumanFrame::from_globals(&fk::forward(p));
+            retargeter.limited_frame(&human, &reference, out);
+        }
+        self.fit_rates(angles, &ahead);
+        self.sent.extend_from_slice(angles);
+        let stale = self.sent.len().saturating_sub(FIT_CONTEXT * joints);
+        self.sent.drain(..stale);
+        self.loop_model.send(angles);
         poses.extend_from_slice(&fresh);
         self.next += 1;
         Ok(report)
@@ -345,9 +376,40 @@ impl HopMaker {
         )
     }
 
+    /// Fit `angles` (frames × joints, to be sent next) to the joints' speed and acceleration
+    /// limits as a whole dance is fitted ([`Retargeter::fit_rates`]), seeing the frames sent
+    /// before them and the frames `ahead` of them; where the fit would have moved the last
+    /// frame sent, the difference is eased out over [`FIT_SEAM_FRAMES`] so nothing jumps.
+    fn fit_rates(&self, angles: &mut [f32], ahead: &[f32]) {
+        let joints = self.robot.joints.len();
+        let (before, frames) = (self.sent.len() / joints, angles.len() / joints);
+        let mut columns: Vec<Vec<f32>> = (0..joints)
+            .map(|j| {
+                [&self.sent[..], angles, ahead]
+                    .iter()
+                    .flat_map(|part| part.chunks_exact(joints).map(move |f| f[j]))
+                    .collect()
+            })
+            .collect();
+        self.retargeter().fit_rates(&mut columns, FRAME_RATE);
+        for (j, (col, joint)) in columns.iter().zip(&self.robot.joints).enumerate() {
+            let moved = before
+                .checked_sub(1)
+                .map_or(0.0, |last| col[last] - self.sent[last * joints + j]);
+            let (min, max) = (joint.min.to_radians().0, joint.max.to_radians().0);
+            for i in 0..frames {
+                let s = ((i + 1) as f32 / FIT_SEAM_FRAMES as f32).min(1.0);
+                let left = 1.0 - s * s * (3.0 - 2.0 * s);
+                angles[i * joints + j] = (col[before + i] - moved * left).clamp(min, max);
+            }
+        }
+    }
+
     /// What the robot shows of each of `poses`: its moving points, retargeted against the
-    /// stance of the frames played so far (or of `poses`, before any).
-    fn robot_points(&self, poses: &[Pose]) -> Vec<[Vec3; MOVING_POINTS]> {
+    /// stance of the frames played so far (or of `poses`, before any); from `unsent` on,
+    /// fitted to the joints' rates and played through the output loop's rate limiters after
+    /// the frames sent, as the servos will show them.
+    fn robot_points(&self, poses: &[Pose], unsent: usize) -> Vec<[Vec3; MOVING_POINTS]> {
         let humans: Vec<HumanFrame> = poses
             .iter()
             .map(|p| HumanFrame::from_globals(&fk::forward(p)))
@@ -358,10 +420,19 @@ impl HopMaker {
             &self.humans
         });
         let retargeter = self.retargeter();
-        let mut scratch = Vec::new();
-        humans
-            .iter()
-            .map(|h| retargeter.frame_points(h, &reference, &mut scratch))
+        let joints = self.robot.joints.len();
+        let mut angles = vec![0.0f32; humans.len() * joints];
+        for (h, out) in humans.iter().zip(angles.chunks_mut(joints)) {
+            retargeter.limited_frame(h, &reference, out);
+        }
+        let unsent = unsent.min(humans.len()) * joints;
+        self.fit_rates(&mut angles[unsent..], &[]);
+        let mut played = Vec::with_capacity(angles.len() - unsent);
+        self.loop_model.preview(&angles[unsent..], &mut played);
+        angles[unsent..].copy_from_slice(&played);
+        angles
+            .chunks(joints)
+            .map(|frame| moving_points(&self.robot, frame))
             .collect()
     }
 }
@@ -388,11 +459,11 @@ mod tests {
     }
 
     /// A pelvis walking along x, `keep` first, then a speed that dips late for every beat
-    /// of the window's music frames. With `arms`, the arms also swing up and down, still at
+    /// of the window's music frames. With `arm_swing` (radians), the arms also swing up and down, still at
     /// the top and the bottom 4 frames before each beat.
     struct Swinging {
         log: Arc<Mutex<Log>>,
-        arms: bool,
+        arm_swing: f64,
     }
 
     impl WindowGenerator for Swinging {
@@ -417,10 +488,10 @@ mod tests {
                 x += ((1.0 - 0.9 * phase.cos()) / 30.0) as f32;
                 let mut p = Pose::standing();
                 p.root = Vec3::new(x, 0.0, 0.9);
-                if self.arms {
+                if self.arm_swing > 0.0 {
                     let t = frame + (BEAT_PERIOD / 2 - FIRST_BEAT + 4) as f64;
                     let phase = std::f64::consts::PI * t / BEAT_PERIOD as f64;
-                    let down = (1.0 + 0.4 * phase.sin()) as f32;
+                    let down = (1.0 + self.arm_swing * phase.sin()) as f32;
                     p.rotations[Joint::LShoulder.index()] = Quat::from_rotation_z(-down);
                     p.rotations[Joint::RShoulder.index()] = Quat::from_rotation_z(down);
                 }
@@ -438,7 +509,7 @@ mod tests {
         let robot = crate::robot::load("op3").expect("op3");
         let generator = Swinging {
             log: log.clone(),
-            arms: false,
+            arm_swing: 0.0,
         };
         let maker = HopMaker::new(Box::new(generator), None, robot, config);
         (maker, log)
@@ -573,7 +644,9 @@ mod tests {
     #[test]
     fn syncing_on_the_robot_puts_the_beats_it_shows_on_the_music() {
         // The dance's mean speed follows its pelvis, which the robot does not show; the
-        // robot's follows the arms, whose minima fall 8 frames before the pelvis's.
+        // robot's follows the arms, whose minima fall 8 frames before the pelvis's. The arms
+        // swing at the OP3's acceleration limit, so the servos lag them: synced on the
+        // angles retargeted frame by frame, the servos showed their minima 6.1 frames off.
         let mut rows = vec![[0.0f32; FEATURE_DIM]; 900];
         for row in rows.iter_mut().skip(FIRST_BEAT).step_by(BEAT_PERIOD) {
             row[BEAT.start] = 1.0;
@@ -588,7 +661,7 @@ mod tests {
             };
             let generator = Swinging {
                 log: Arc::default(),
-                arms: true,
+                arm_swing: 0.4,
             };
             let mut maker = HopMaker::new(Box::new(generator), None, robot.clone(), &config);
             let (mut poses, mut angles, mut all) = (Vec::new(), Vec::new(), Vec::new());
@@ -596,9 +669,12 @@ mod tests {
                 make(&mut maker, &rows, &mut poses, &mut angles);
                 all.extend_from_slice(&angles);
             }
-            let shown: Vec<_> = all
+            // What the servos show: the angles sent, through the output loop's limiters.
+            let mut played = Vec::new();
+            LoopModel::new(&robot, config.loop_rate_hz, FRAME_RATE).preview(&all, &mut played);
+            let shown: Vec<_> = played
                 .chunks(robot.joints.len())
-                .map(|frame| crate::retarget::robot_fk::moving_points(&robot, frame))
+                .map(|frame| moving_points(&robot, frame))
                 .collect();
             let minima = crate::eval::bas::kinematic_beats(&shown);
             // Beats after the first hop, inside the frames played.
@@ -611,7 +687,7 @@ mod tests {
             miss.push(distances.iter().sum::<usize>() as f64 / distances.len() as f64);
         }
         assert!(
-            miss[0] <= 1.0,
+            miss[0] <= 2.5,
             "synced on the robot: {:.1} frames off",
             miss[0]
         );
@@ -620,6 +696,46 @@ mod tests {
             "synced on the dance: {:.1} frames off",
             miss[1]
         );
+    }
+
+    #[test]
+    fn hops_are_fitted_to_the_joints_rates_across_their_seams() {
+        // Arms swinging ±0.8 rad on the beat want 18 rad/s², the OP3 allows 8.7.
+        let mut rows = vec![[0.0f32; FEATURE_DIM]; 900];
+        for row in rows.iter_mut().skip(FIRST_BEAT).step_by(BEAT_PERIOD) {
+            row[BEAT.start] = 1.0;
+        }
+        let robot = crate::robot::load("op3").expect("op3");
+        let generator = Swinging {
+            log: Arc::default(),
+            arm_swing: 0.8,
+        };
+        let config = LiveConfig::default();
+        let mut maker = HopMaker::new(Box::new(generator), None, robot.clone(), &config);
+        let (mut poses, mut angles, mut all) = (Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..6 {
+            make(&mut maker, &rows, &mut poses, &mut angles);
+            all.extend_from_slice(&angles);
+        }
+        let n = robot.joints.len();
+        for (j, joint) in robot.joints.iter().enumerate() {
+            let column: Vec<f32> = all.chunks(n).map(|f| f[j]).collect();
+            let (v, _) = crate::retarget::limits::peak_rates(&column, FRAME_RATE);
+            let vmax = joint.max_velocity.to_radians_per_second().0;
+            let amax = joint.max_accel.to_radians_per_second2().0;
+            let over = column
+                .windows(3)
+                .filter(|w| ((w[2] - 2.0 * w[1] + w[0]) * 900.0).abs() > 1.05 * amax)
+                .count();
+            assert!(v <= vmax, "{} at {v} rad/s, past {vmax}", joint.name);
+            // Only a few frames where a hop meets the frames sent before it, which the output
+            // loop's limiter takes up; unfitted, 206 of the 495 frames were past the limit.
+            assert!(
+                over <= 8,
+                "{} past {amax} rad/s² on {over} frames",
+                joint.name
+            );
+        }
     }
 
     #[test]

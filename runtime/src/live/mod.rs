@@ -11,6 +11,7 @@ pub mod heard;
 pub mod hop_maker;
 pub mod hops;
 pub mod lookahead;
+pub mod loop_model;
 pub mod pipeline;
 pub mod plausibility;
 pub mod replay;

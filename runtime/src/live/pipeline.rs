@@ -72,6 +72,9 @@ pub struct LiveConfig {
     /// Carry each new window's gap to the frames played into its first frames
     /// ([`super::seam`]), so the dance does not jump at the hops.
     pub ease_seams: bool,
+    /// The output loop's rate, ticks per second: sync on the robot plays each hop through
+    /// the loop's rate limits at it ([`super::loop_model`]).
+    pub loop_rate_hz: f64,
 }
 
 impl LiveConfig {
@@ -97,6 +100,7 @@ impl Default for LiveConfig {
             tracker: TrackerConfig::default(),
             retrack_beats: true,
             ease_seams: true,
+            loop_rate_hz: crate::playback::PlayConfig::default().rate_hz,
         }
     }
 }

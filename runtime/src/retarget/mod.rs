@@ -199,19 +199,6 @@ impl<'r> Retargeter<'r> {
         }
     }
 
-    /// The robot's moving points ([`robot_fk::RobotPoints::moving`]) at one dancer frame,
-    /// retargeted as [`Self::limited_frame`] does: what the robot shows of the frame.
-    pub fn frame_points(
-        &self,
-        human: &HumanFrame,
-        reference: &StanceReference,
-        scratch: &mut Vec<f32>,
-    ) -> [glam::Vec3; robot_fk::MOVING_POINTS] {
-        scratch.resize(self.robot.joints.len(), 0.0);
-        self.limited_frame(human, reference, scratch);
-        robot_fk::moving_points(self.robot, scratch)
-    }
-
     /// The robot's moving points at every frame of `motion` retargeted whole
     /// ([`Self::motion`]), so beat sync can time the dance by what the robot will show.
     pub fn motion_points(&self, motion: &Motion) -> Vec<[glam::Vec3; robot_fk::MOVING_POINTS]> {
@@ -224,6 +211,25 @@ impl<'r> Retargeter<'r> {
                 robot_fk::moving_points(self.robot, &frame)
             })
             .collect()
+    }
+
+    /// Fit each joint's column (radians at `fps`, inside its limits) to its speed and
+    /// acceleration limits with [`limits::fit_rates`], then lift the shoulder rolls back
+    /// clear of the body: what the servos can play, with the dance's timing.
+    pub fn fit_rates(&self, columns: &mut [Vec<f32>], fps: f64) {
+        for (col, joint) in columns.iter_mut().zip(&self.robot.joints) {
+            limits::fit_rates(
+                col,
+                fps,
+                joint.max_velocity.to_radians_per_second().0,
+                joint.max_accel.to_radians_per_second2().0,
+            );
+            let (min, max) = (joint.min.to_radians().0, joint.max.to_radians().0);
+            for v in col.iter_mut() {
+                *v = v.clamp(min, max);
+            }
+        }
+        self.restore_clearance(columns, fps);
     }
 
     /// Rate fitting shrinks the clearance raise of the shoulder roll with the rest of the
@@ -285,24 +291,14 @@ impl<'r> Retargeter<'r> {
                 col.push(angles.get(joint.function));
             }
         }
-        let fps = motion.fps.get();
         for (col, joint) in columns.iter_mut().zip(joints) {
             let (min, max) = (joint.min.to_radians().0, joint.max.to_radians().0);
             let margin = soft_margin(min, max);
             for v in col.iter_mut() {
                 *v = limits::soft_clamp(*v, min, max, margin);
             }
-            limits::fit_rates(
-                col,
-                fps,
-                joint.max_velocity.to_radians_per_second().0,
-                joint.max_accel.to_radians_per_second2().0,
-            );
-            for v in col.iter_mut() {
-                *v = v.clamp(min, max);
-            }
         }
-        self.restore_clearance(&mut columns, fps);
+        self.fit_rates(&mut columns, motion.fps.get());
         RobotTrajectory::from_columns(
             motion.fps,
             joints.iter().map(|j| j.name.clone()).collect(),

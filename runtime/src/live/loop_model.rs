@@ -6,6 +6,7 @@
 
 use crate::retarget::limits::RateLimiter;
 use crate::robot::Robot;
+use crate::units::Radians;
 
 /// The output loop's rate limiters, carried from hop to hop as the frames are sent.
 #[derive(Debug, Clone)]
@@ -34,13 +35,7 @@ impl LoopModel {
             limiters: robot
                 .joints
                 .iter()
-                .map(|j| {
-                    RateLimiter::new(
-                        0.0,
-                        j.max_velocity.to_radians_per_second().0,
-                        j.max_accel.to_radians_per_second2().0,
-                    )
-                })
+                .map(|j| j.rate_limiter(Radians(0.0)))
                 .collect(),
             last: Vec::new(),
             ticks_per_frame,

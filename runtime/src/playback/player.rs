@@ -200,13 +200,7 @@ impl<'r> Player<'r> {
             limiters: robot
                 .joints
                 .iter()
-                .map(|j| {
-                    RateLimiter::new(
-                        0.0,
-                        j.max_velocity.to_radians_per_second().0,
-                        j.max_accel.to_radians_per_second2().0,
-                    )
-                })
+                .map(|j| j.rate_limiter(Radians(0.0)))
                 .collect(),
             goals: robot
                 .joints
@@ -296,11 +290,7 @@ impl<'r> Player<'r> {
                 .0
                 .clamp(joint.min.to_radians().0, joint.max.to_radians().0);
             self.from[i] = here;
-            self.limiters[i] = RateLimiter::new(
-                here,
-                joint.max_velocity.to_radians_per_second().0,
-                joint.max_accel.to_radians_per_second2().0,
-            );
+            self.limiters[i] = joint.rate_limiter(Radians(here));
             self.goals[i].position = joint.to_ticks(Radians(here));
         }
         bus.write_goals(&self.goals)

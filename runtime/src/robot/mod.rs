@@ -69,6 +69,7 @@ pub use shipped::shipped;
 
 use crate::bus::sim::SimBus;
 use crate::bus::{BusConfig, Goal, ProtocolBus, ServoBus, Transport};
+use crate::retarget::limits::RateLimiter;
 use crate::units::{Degrees, DegreesPerSecond, DegreesPerSecond2, Metres, Radians};
 use bridge::control_table::{ServoModel, names};
 use bridge::{Protocol, ServoId, Ticks};
@@ -160,6 +161,15 @@ pub struct Joint {
 const TICK_EPSILON: f32 = 1e-3;
 
 impl Joint {
+    /// The output loop's rate limiter for this joint, at rest at `position`.
+    pub fn rate_limiter(&self, position: Radians) -> RateLimiter {
+        RateLimiter::new(
+            position.0,
+            self.max_velocity.to_radians_per_second().0,
+            self.max_accel.to_radians_per_second2().0,
+        )
+    }
+
     /// The servo angle of a joint angle.
     pub fn joint_to_servo(&self, joint: Degrees) -> Degrees {
         Degrees(self.direction * joint.0 + self.zero_offset.0)

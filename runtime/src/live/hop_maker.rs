@@ -459,8 +459,8 @@ mod tests {
     }
 
     /// A pelvis walking along x, `keep` first, then a speed that dips late for every beat
-    /// of the window's music frames. With `arm_swing` (radians), the arms also swing up and down, still at
-    /// the top and the bottom 4 frames before each beat.
+    /// of the window's music frames. With `arm_swing` (radians), the arms also swing up and
+    /// down by that much, still at the top and the bottom 4 frames before each beat.
     struct Swinging {
         log: Arc<Mutex<Log>>,
         arm_swing: f64,

@@ -503,6 +503,15 @@ mod tests {
         }
     }
 
+    /// 900 feature rows with a beat every [`BEAT_PERIOD`] frames from [`FIRST_BEAT`].
+    fn beat_rows() -> Vec<FeatureRow> {
+        let mut rows = vec![[0.0f32; FEATURE_DIM]; 900];
+        for row in rows.iter_mut().skip(FIRST_BEAT).step_by(BEAT_PERIOD) {
+            row[BEAT.start] = 1.0;
+        }
+        rows
+    }
+
     /// A hop maker over [`Swinging`] for the OP3, and the log of what it generated.
     fn swinging_maker(config: &LiveConfig) -> (HopMaker, Arc<Mutex<Log>>) {
         let log = Arc::new(Mutex::new(Log::default()));
@@ -540,10 +549,7 @@ mod tests {
             ..LiveConfig::default()
         };
         let (mut maker, log) = swinging_maker(&config);
-        let mut rows = vec![[0.0f32; FEATURE_DIM]; 900];
-        for row in rows.iter_mut().skip(FIRST_BEAT).step_by(BEAT_PERIOD) {
-            row[BEAT.start] = 1.0;
-        }
+        let rows = beat_rows();
         let (mut poses, mut angles) = (Vec::new(), Vec::new());
         let mut offsets = Vec::new();
         for k in 0..8 {
@@ -647,10 +653,7 @@ mod tests {
         // robot's follows the arms, whose minima fall 8 frames before the pelvis's. The arms
         // swing at the OP3's acceleration limit, so the servos lag them: synced on the
         // angles retargeted frame by frame, the servos showed their minima 6.1 frames off.
-        let mut rows = vec![[0.0f32; FEATURE_DIM]; 900];
-        for row in rows.iter_mut().skip(FIRST_BEAT).step_by(BEAT_PERIOD) {
-            row[BEAT.start] = 1.0;
-        }
+        let rows = beat_rows();
         let robot = crate::robot::load("op3").expect("op3");
         let mut miss = Vec::new();
         for sync_on in [SyncOn::Robot, SyncOn::Dance] {
@@ -701,10 +704,7 @@ mod tests {
     #[test]
     fn hops_are_fitted_to_the_joints_rates_across_their_seams() {
         // Arms swinging ±0.8 rad on the beat want 18 rad/s², the OP3 allows 8.7.
-        let mut rows = vec![[0.0f32; FEATURE_DIM]; 900];
-        for row in rows.iter_mut().skip(FIRST_BEAT).step_by(BEAT_PERIOD) {
-            row[BEAT.start] = 1.0;
-        }
+        let rows = beat_rows();
         let robot = crate::robot::load("op3").expect("op3");
         let generator = Swinging {
             log: Arc::default(),

@@ -4,7 +4,7 @@
 //! BAS is defined), each above its chance level.
 //!
 //!     cargo run --release -p pamd --example robot_bas -- [--seconds S] [--seeds N[,N...]]
-//!         [--runs RUN[,RUN...]] [--servos] SONG...
+//!         [--runs RUN[,RUN...]] [--servos] [--aim-offline-beats] SONG...
 //!
 //! First table, per song at the first seed: the offline dance (`pamd generate`'s) unsynced,
 //! synced on its own joints (the default of `pamd generate`) and synced on the robot's
@@ -18,7 +18,9 @@
 //! `--servos` scores the second table on what the robot did instead of the goals: each
 //! offline and live dance is played by the output loop (rate limits included) on the
 //! simulated servos at simulated time, and scored from their read-back as `pamd eval
-//! --record` scores a recording.
+//! --record` scores a recording. `--aim-offline-beats` syncs every live hop to the offline
+//! beat track instead of the beats it heard or predicted (as `live_replay`'s flag does): what
+//! the robot loses with perfect beats is the hops' own cost, the rest is the live beats'.
 
 use anyhow::Context;
 use glam::Vec3;
@@ -55,6 +57,8 @@ struct LiveRun {
     sync_on: SyncOn,
     /// DDIM steps a window; the model's own where `None`.
     steps: Option<usize>,
+    /// Sync every hop to the offline beat track instead of its own (`--aim-offline-beats`).
+    aim_offline: bool,
 }
 
 impl std::str::FromStr for LiveRun {
@@ -75,6 +79,7 @@ impl std::str::FromStr for LiveRun {
             sync_on: clap::ValueEnum::from_str(sync_on, true)
                 .map_err(|_| parse("sync on", sync_on))?,
             steps,
+            aim_offline: false,
         })
     }
 }
@@ -89,10 +94,13 @@ impl std::fmt::Display for LiveRun {
         if self.sync_on == SyncOn::Dance {
             write!(f, ", synced on the dance")?;
         }
-        match self.steps {
-            Some(n) => write!(f, ", {n} steps"),
-            None => Ok(()),
+        if let Some(n) = self.steps {
+            write!(f, ", {n} steps")?;
         }
+        if self.aim_offline {
+            write!(f, ", aimed at the offline beats")?;
+        }
+        Ok(())
     }
 }
 
@@ -159,6 +167,9 @@ fn live_bas(
         windows.set_steps(steps)?;
     }
     let mut maker = HopMaker::new(Box::new(windows), None, robot.clone(), &config);
+    if run.aim_offline {
+        maker.aim_at(beats.to_vec());
+    }
     let live = replay(samples, &mut maker, config)?;
     if servos {
         let n = robot.joints.len();
@@ -182,6 +193,7 @@ fn main() -> anyhow::Result<()> {
     let mut seeds = vec![0u64];
     let mut runs: Vec<LiveRun> = parse_list(LIVE_RUNS)?;
     let mut servos = false;
+    let mut aim = false;
     let mut songs: Vec<PathBuf> = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
@@ -190,12 +202,16 @@ fn main() -> anyhow::Result<()> {
             "--seeds" => seeds = parse_list(&args.next().context("--seeds N[,N...]")?)?,
             "--runs" => runs = parse_list(&args.next().context("--runs RUN[,RUN...]")?)?,
             "--servos" => servos = true,
+            "--aim-offline-beats" => aim = true,
             _ => songs.push(arg.into()),
         }
     }
+    for run in &mut runs {
+        run.aim_offline = aim;
+    }
     anyhow::ensure!(
         !songs.is_empty() && !seeds.is_empty() && !runs.is_empty(),
-        "usage: robot_bas [--seconds S] [--seeds N[,N...]] [--runs RUN[,RUN...]] [--servos] SONG..."
+        "usage: robot_bas [--seconds S] [--seeds N[,N...]] [--runs RUN[,RUN...]] [--servos] [--aim-offline-beats] SONG..."
     );
     let robot = pamd::robot::load("op3")?;
     let retargeter = Retargeter::new(&robot, Options::default());

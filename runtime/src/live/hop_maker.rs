@@ -28,10 +28,15 @@ use crate::motion::beat_sync::{BeatSync, Synced};
 use crate::motion::{Pose, fk};
 use crate::retarget::human::HumanFrame;
 use crate::retarget::robot_fk::{MOVING_POINTS, moving_points};
-use crate::retarget::stance::StanceReference;
+use crate::retarget::stance::{StanceHistory, StanceReference};
 use crate::retarget::{LegMode, Options, Retargeter};
 use crate::robot::Robot;
 use glam::Vec3;
+
+/// Frames of the dance played that its stance reference is taken over: five minutes, longer
+/// than a song, so a song's reference is its whole dance's as offline, while a dance that
+/// plays for hours keeps a bounded memory.
+const STANCE_HISTORY_FRAMES: usize = 5 * 60 * FRAME_RATE as usize;
 
 /// Why a hop could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -124,8 +129,8 @@ pub struct HopMaker {
     /// The next window's first frames, inpainted: the last frames played and the frames
     /// after the last one shown.
     keep: Vec<Pose>,
-    /// Every frame played so far, for the stance reference.
-    humans: Vec<HumanFrame>,
+    /// The frames played, for the stance reference.
+    stance: StanceHistory,
     /// The output loop's rate limiters after the frames sent, for sync on the robot.
     loop_model: LoopModel,
     /// The last [`FIT_CONTEXT`] frames of servo angles sent, frames × joints.
@@ -170,7 +175,7 @@ impl HopMaker {
             retrack_tempo: RetrackTempo::default(),
             ease_seams: config.ease_seams,
             keep: Vec::new(),
-            humans: Vec::new(),
+            stance: StanceHistory::new(STANCE_HISTORY_FRAMES),
             sent: Vec::new(),
             aimed: Vec::new(),
             seams: Vec::new(),
@@ -332,31 +337,19 @@ impl HopMaker {
         self.keep
             .extend_from_slice(&fresh[hop.saturating_sub(played.start).min(fresh.len())..]);
         self.keep.extend_from_slice(&window_poses[unshown..]);
-        let first_fresh = self.humans.len();
-        self.humans.extend(
-            fresh
-                .iter()
-                .map(|p| HumanFrame::from_globals(&fk::forward(p))),
-        );
-        let reference = StanceReference::from_frames(&self.humans);
-        let retargeter = self.retargeter();
-        let joints = self.robot.joints.len();
-        angles.clear();
-        angles.resize(fresh.len() * joints, 0.0);
-        for (h, out) in self.humans[first_fresh..]
-            .iter()
-            .zip(angles.chunks_mut(joints))
-        {
-            retargeter.limited_frame(h, &reference, out);
+        let fresh_humans = humans_of(&fresh);
+        for human in &fresh_humans {
+            self.stance.push(human);
         }
+        let reference = self.stance.reference();
+        let retargeter = self.retargeter();
+        retargeter.limited_frames(&fresh_humans, &reference, angles);
         // The frames after the last one shown, which the next hop starts with, let the fit
         // see where the dance goes.
-        let mut ahead = vec![0.0f32; (window - unshown) * joints];
-        for (p, out) in window_poses[unshown..].iter().zip(ahead.chunks_mut(joints)) {
-            let human = HumanFrame::from_globals(&fk::forward(p));
-            retargeter.limited_frame(&human, &reference, out);
-        }
+        let mut ahead = Vec::new();
+        retargeter.limited_frames(&humans_of(&window_poses[unshown..]), &reference, &mut ahead);
         self.fit_rates(angles, &ahead);
+        let joints = self.robot.joints.len();
         self.sent.extend_from_slice(angles);
         let stale = self.sent.len().saturating_sub(FIT_CONTEXT * joints);
         self.sent.drain(..stale);
@@ -410,21 +403,16 @@ impl HopMaker {
     /// fitted to the joints' rates and played through the output loop's rate limiters after
     /// the frames sent, as the servos will show them.
     fn robot_points(&self, poses: &[Pose], unsent: usize) -> Vec<[Vec3; MOVING_POINTS]> {
-        let humans: Vec<HumanFrame> = poses
-            .iter()
-            .map(|p| HumanFrame::from_globals(&fk::forward(p)))
-            .collect();
-        let reference = StanceReference::from_frames(if self.humans.is_empty() {
-            &humans
+        let humans = humans_of(poses);
+        let reference = if self.stance.is_empty() {
+            StanceReference::from_frames(&humans)
         } else {
-            &self.humans
-        });
-        let retargeter = self.retargeter();
+            self.stance.reference()
+        };
+        let mut angles = Vec::new();
+        self.retargeter()
+            .limited_frames(&humans, &reference, &mut angles);
         let joints = self.robot.joints.len();
-        let mut angles = vec![0.0f32; humans.len() * joints];
-        for (h, out) in humans.iter().zip(angles.chunks_mut(joints)) {
-            retargeter.limited_frame(h, &reference, out);
-        }
         let unsent = unsent.min(humans.len()) * joints;
         self.fit_rates(&mut angles[unsent..], &[]);
         let mut played = Vec::with_capacity(angles.len() - unsent);
@@ -435,6 +423,14 @@ impl HopMaker {
             .map(|frame| moving_points(&self.robot, frame))
             .collect()
     }
+}
+
+/// The retargeter's view of each of `poses`: its joints in the world.
+fn humans_of(poses: &[Pose]) -> Vec<HumanFrame> {
+    poses
+        .iter()
+        .map(|p| HumanFrame::from_globals(&fk::forward(p)))
+        .collect()
 }
 
 #[cfg(test)]

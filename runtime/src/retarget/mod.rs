@@ -199,6 +199,21 @@ impl<'r> Retargeter<'r> {
         }
     }
 
+    /// [`Self::limited_frame`] of every one of `humans` into `out`, frames × joints.
+    pub fn limited_frames(
+        &self,
+        humans: &[HumanFrame],
+        reference: &StanceReference,
+        out: &mut Vec<f32>,
+    ) {
+        let joints = self.robot.joints.len();
+        out.clear();
+        out.resize(humans.len() * joints, 0.0);
+        for (human, frame) in humans.iter().zip(out.chunks_mut(joints)) {
+            self.limited_frame(human, reference, frame);
+        }
+    }
+
     /// The robot's moving points at every frame of `motion` retargeted whole
     /// ([`Self::motion`]), so beat sync can time the dance by what the robot will show.
     pub fn motion_points(&self, motion: &Motion) -> Vec<[glam::Vec3; robot_fk::MOVING_POINTS]> {

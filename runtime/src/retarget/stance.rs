@@ -6,6 +6,7 @@ use super::angles::Leg;
 use super::chains::{Side, level_foot, solve_leg};
 use super::human::HumanFrame;
 use glam::Vec3;
+use std::collections::VecDeque;
 
 /// How far stance mode may bend and sway, and how strongly it follows the dancer.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -46,17 +47,66 @@ pub struct StanceReference {
 impl StanceReference {
     /// Estimate from every frame of a motion.
     pub fn from_frames(frames: &[HumanFrame]) -> Self {
-        let heights: Vec<f32> = frames.iter().map(|f| f.pelvis_height).collect();
-        let sways: Vec<f32> = frames.iter().map(|f| f.pelvis_sway).collect();
+        Self::from_samples(
+            frames.iter().map(|f| f.pelvis_height),
+            frames.iter().map(|f| f.pelvis_sway),
+        )
+    }
+
+    fn from_samples(
+        heights: impl IntoIterator<Item = f32>,
+        sways: impl IntoIterator<Item = f32>,
+    ) -> Self {
         StanceReference {
-            standing_height: percentile(&heights, 0.95).unwrap_or(0.9),
-            sway_centre: percentile(&sways, 0.5).unwrap_or(0.0),
+            standing_height: percentile(heights, 0.95).unwrap_or(0.9),
+            sway_centre: percentile(sways, 0.5).unwrap_or(0.0),
         }
     }
 }
 
-fn percentile(values: &[f32], q: f32) -> Option<f32> {
-    let mut finite: Vec<f32> = values.iter().copied().filter(|v| v.is_finite()).collect();
+/// The stance reference of a live dance: over the frames played so far, up to the last
+/// `capacity` of them, so a dance that plays for hours keeps a bounded memory and cost.
+#[derive(Debug, Clone)]
+pub struct StanceHistory {
+    /// Each frame's pelvis height and sway, oldest first.
+    frames: VecDeque<(f32, f32)>,
+    capacity: usize,
+}
+
+impl StanceHistory {
+    /// An empty history that keeps the last `capacity` frames.
+    pub fn new(capacity: usize) -> Self {
+        StanceHistory {
+            frames: VecDeque::with_capacity(capacity),
+            capacity: capacity.max(1),
+        }
+    }
+
+    /// Add the frame played next, forgetting the oldest past the capacity.
+    pub fn push(&mut self, frame: &HumanFrame) {
+        if self.frames.len() == self.capacity {
+            self.frames.pop_front();
+        }
+        self.frames
+            .push_back((frame.pelvis_height, frame.pelvis_sway));
+    }
+
+    /// Whether no frame has been played yet.
+    pub fn is_empty(&self) -> bool {
+        self.frames.is_empty()
+    }
+
+    /// The reference over the frames kept, as [`StanceReference::from_frames`] of them.
+    pub fn reference(&self) -> StanceReference {
+        StanceReference::from_samples(
+            self.frames.iter().map(|f| f.0),
+            self.frames.iter().map(|f| f.1),
+        )
+    }
+}
+
+fn percentile(values: impl IntoIterator<Item = f32>, q: f32) -> Option<f32> {
+    let mut finite: Vec<f32> = values.into_iter().filter(|v| v.is_finite()).collect();
     if finite.is_empty() {
         return None;
     }
@@ -113,4 +163,34 @@ pub fn stance_legs(
         leg
     };
     (leg(Side::Left), leg(Side::Right))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::{Pose, fk};
+
+    fn frame(height: f32, sway: f32) -> HumanFrame {
+        HumanFrame {
+            pelvis_height: height,
+            pelvis_sway: sway,
+            ..HumanFrame::from_globals(&fk::forward(&Pose::standing()))
+        }
+    }
+
+    #[test]
+    fn the_history_is_the_reference_of_the_last_frames_it_keeps() {
+        let frames: Vec<HumanFrame> = (0..50)
+            .map(|i| frame(0.8 + 0.002 * i as f32, 0.01 * (i % 7) as f32))
+            .collect();
+        let mut history = StanceHistory::new(20);
+        assert!(history.is_empty());
+        for (i, f) in frames.iter().enumerate() {
+            history.push(f);
+            let kept = &frames[(i + 1).saturating_sub(20)..=i];
+            assert_eq!(history.reference(), StanceReference::from_frames(kept));
+        }
+        // The oldest frames are forgotten: the tallest 5% is now among the last 20.
+        assert!(history.reference().standing_height > 0.8 + 0.002 * 45.0);
+    }
 }

@@ -48,7 +48,6 @@ use pamd::audio::clock::SystemClock;
 use pamd::audio::file_source::{FileSource, PlaybackOptions};
 use pamd::audio::live::LiveAudio;
 use pamd::bus::sim::SimTransport;
-use pamd::bus::{BusConfig, ProtocolBus};
 use pamd::eval::bas::{BeatAlignment, beat_alignment};
 use pamd::eval::dance::evaluate;
 use pamd::eval::plausibility::{PoseScorer, threshold_of};
@@ -277,10 +276,7 @@ fn live_run(
     });
 
     let transport = SimTransport::new(robot.sim_bus().map_err(|e| e.to_string())?);
-    let mut bus = ProtocolBus::new(transport, BusConfig::new(robot.protocol));
-    robot
-        .apply_goal_limits(&mut bus)
-        .map_err(|e| e.to_string())?;
+    let mut bus = robot.bus(transport).map_err(|e| e.to_string())?;
     let play = PlayConfig {
         rate_hz: RATE_HZ,
         ..PlayConfig::default()

@@ -8,7 +8,6 @@
 
 use pamd::bus::serial::SerialTransport;
 use pamd::bus::sim::pty::PtyServer;
-use pamd::bus::{BusConfig, ProtocolBus};
 use pamd::motion::{Fps, io, resample};
 use pamd::playback::{Hooks, PlayConfig, Player, WallClock};
 use pamd::retarget::{Options, Retargeter, RobotTrajectory};
@@ -66,8 +65,7 @@ fn main() -> anyhow::Result<()> {
     let thread = std::thread::spawn(move || server.serve(&flag, |_| {}));
 
     let transport = SerialTransport::open(&path, robot.baud)?;
-    let mut bus = ProtocolBus::new(transport, BusConfig::new(robot.protocol));
-    robot.apply_goal_limits(&mut bus)?;
+    let mut bus = robot.bus(transport)?;
     let config = PlayConfig::default();
     let ticks = ((trajectory.duration_s() + 25.0) * config.rate_hz) as usize;
     let report = Player::new(&robot, ticks).run(

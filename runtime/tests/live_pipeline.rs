@@ -10,7 +10,6 @@ use pamd::audio::groove::Groove;
 use pamd::audio::live::LiveAudio;
 use pamd::audio::resample::resample;
 use pamd::bus::sim::SimTransport;
-use pamd::bus::{BusConfig, ProtocolBus};
 use pamd::features::{FeatureRow, ONSET, SAMPLE_RATE};
 use pamd::live::hop_maker::{HopMaker, PREVIEW_FRAMES};
 use pamd::live::hops::HopBuffer;
@@ -106,11 +105,9 @@ fn run(mode: LiveMode, beat_sync: Option<BeatSync>) {
     )
     .unwrap();
 
-    let mut bus = ProtocolBus::new(
-        SimTransport::new(robot.sim_bus().unwrap()),
-        BusConfig::new(robot.protocol),
-    );
-    robot.apply_goal_limits(&mut bus).unwrap();
+    let mut bus = robot
+        .bus(SimTransport::new(robot.sim_bus().unwrap()))
+        .unwrap();
     let mut recording = Recording::with_capacity(robot.joints.len(), 4000);
     let stop = AtomicBool::new(false);
     let report = Player::new(&robot, 4000)

@@ -9,7 +9,6 @@ use glam::{Quat, Vec3};
 use pamd::audio::groove::Groove;
 use pamd::audio::live::LiveAudio;
 use pamd::bus::sim::SimTransport;
-use pamd::bus::{BusConfig, ProtocolBus};
 use pamd::eval::plausibility::PoseScorer;
 use pamd::features::FeatureRow;
 use pamd::live::hop_maker::PREVIEW_FRAMES;
@@ -100,11 +99,9 @@ fn twisted_frames_are_counted_and_pulled_before_the_robot() {
         Instant::now(),
     )
     .unwrap();
-    let mut bus = ProtocolBus::new(
-        SimTransport::new(robot.sim_bus().unwrap()),
-        BusConfig::new(robot.protocol),
-    );
-    robot.apply_goal_limits(&mut bus).unwrap();
+    let mut bus = robot
+        .bus(SimTransport::new(robot.sim_bus().unwrap()))
+        .unwrap();
     let stop = AtomicBool::new(false);
     let player = Player::new(&robot, 3000);
     let progress = player.progress();

@@ -5,7 +5,6 @@
 mod common;
 
 use pamd::bus::sim::SimTransport;
-use pamd::bus::{BusConfig, ProtocolBus};
 use pamd::motion::io::{LoadOptions, load};
 use pamd::motion::{Fps, resample};
 use pamd::playback::{EndReason, Hooks, PlayConfig, Player, VirtualClock};
@@ -44,11 +43,11 @@ struct Violations {
 
 fn play_and_count(robot: &Robot, trajectory: &pamd::retarget::RobotTrajectory) -> Violations {
     let rate = 100.0;
-    let mut bus = ProtocolBus::new(
-        SimTransport::new(robot.sim_bus().expect("simulated servos")),
-        BusConfig::new(robot.protocol),
-    );
-    robot.apply_goal_limits(&mut bus).expect("goal limits");
+    let mut bus = robot
+        .bus(SimTransport::new(
+            robot.sim_bus().expect("simulated servos"),
+        ))
+        .expect("goal limits");
     let stop = AtomicBool::new(false);
     let ticks = ((trajectory.duration_s() + 25.0) * rate) as usize;
     let config = PlayConfig {

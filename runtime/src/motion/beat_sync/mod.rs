@@ -7,7 +7,9 @@
 //! [1 / max_rate, max_rate]. A whole dance keeps its first and last frames; a live hop
 //! ([`BeatSync::apply_between`]) keeps its first and may end behind its last, or ahead of it
 //! into the window's frames past the hop, since the next hop plays on from the frame after
-//! the last one shown. The smoothed minimum still drifts a frame or more where the rate
+//! the last one shown; where a music beat falls just after the hop, the hop ends with the
+//! offset that puts its kinematic beat on it, as the next hop is too near it to move it far
+//! (`BeatSync::preview_aim`). The smoothed minimum still drifts a frame or more where the rate
 //! differs on a knot's two sides, so the matched knots are then nudged or dropped by
 //! measuring where the minima land ([`refine`]).
 
@@ -58,6 +60,20 @@ impl Default for BeatSync {
 
 /// How many earlier pairs the matching looks back over for each pair (besides the start).
 const LOOKBACK: usize = 256;
+
+/// How far past a free end a music beat is aimed at from it ([`BeatSync::preview_aim`]):
+/// the first 15 frames of a live hop, where its own sync can shift a beat by under 4 frames.
+const PREVIEW_AIM_FRAMES: usize = 15;
+
+/// Where a map ends: its last output frame, the dance's last source frame, whether that
+/// end may show another source frame, and the one it should show there if the rate allows.
+#[derive(Debug, Clone, Copy)]
+struct End {
+    last: usize,
+    src_last: usize,
+    free: bool,
+    aim: Option<usize>,
+}
 
 /// Points per segment at which the rate is checked against its bounds.
 const RATE_SAMPLES: usize = 32;
@@ -293,13 +309,23 @@ impl BeatSync {
     /// With no poses to weigh, [`Self::skate_weight`] is not used.
     pub fn map(&self, motion_beats: &[usize], music_beats: &[usize], frames: usize) -> TimeMap {
         let none = Skating::default();
-        self.map_span(motion_beats, music_beats, &none, 0, frames, frames, false)
+        self.map_span(
+            motion_beats,
+            music_beats,
+            &none,
+            0,
+            frames,
+            frames,
+            false,
+            None,
+        )
     }
 
     /// The map for output frames `start..end` of `frames` source frames, starting at source
     /// frame `start`. With `free_end`, the last output frame may show another source frame:
     /// after the last beat met the dance plays on at rate 1, behind, or ahead into the
-    /// source frames past `end`. The matching weighs the beats met against the skating added.
+    /// source frames past `end`, or on to the source frame `aim` where the rate allows
+    /// ([`Self::preview_aim`]). The matching weighs the beats met against the skating added.
     #[allow(clippy::too_many_arguments)]
     fn map_span(
         &self,
@@ -310,9 +336,16 @@ impl BeatSync {
         end: usize,
         frames: usize,
         free_end: bool,
+        aim: Option<usize>,
     ) -> TimeMap {
         let last = end.min(frames).saturating_sub(1);
         let src_last = frames.saturating_sub(1);
+        let finish = End {
+            last,
+            src_last,
+            free: free_end,
+            aim,
+        };
         let identity = TimeMap {
             knots: vec![(start.min(last), start.min(last)), (last, last)],
             accent: self.accent,
@@ -358,10 +391,7 @@ impl BeatSync {
         }
         let mut end = None::<(Chain, usize, (usize, usize))>;
         for (i, node) in nodes.iter().enumerate() {
-            let (Some(chain), Some(knot)) = (
-                best[i],
-                self.end_after(*node, i > 0, last, src_last, free_end),
-            ) else {
+            let (Some(chain), Some(knot)) = (best[i], self.end_after(*node, i > 0, finish)) else {
                 continue;
             };
             let added = skating.added(self.segment(*node, knot, i > 0, false), node.1);
@@ -386,18 +416,21 @@ impl BeatSync {
         }
     }
 
-    /// The end knot after knot `(b, k)` on a map whose last output frame is `last`, of a
-    /// dance whose last source frame is `src_last`: back onto the last frame where the rate
-    /// allows, else (with `free_end`) on at rate 1, behind it or ahead where the source
-    /// reaches.
-    fn end_after(
-        &self,
-        (b, k): (usize, usize),
-        beat: bool,
-        last: usize,
-        src_last: usize,
-        free_end: bool,
-    ) -> Option<(usize, usize)> {
+    /// The end knot after knot `(b, k)`: on `end`'s aim where it has one and the rate
+    /// allows, else back onto the last frame where the rate allows, else (with a free end) on
+    /// at rate 1, behind it or ahead where the source reaches.
+    fn end_after(&self, (b, k): (usize, usize), beat: bool, end: End) -> Option<(usize, usize)> {
+        let End {
+            last,
+            src_last,
+            free: free_end,
+            aim,
+        } = end;
+        if let Some(src) = aim.filter(|&src| src > k && src <= src_last)
+            && self.rate_ok(last - b, src - k, beat, false)
+        {
+            return Some((last, src));
+        }
         if k < last && self.rate_ok(last - b, last - k, beat, false) {
             Some((last, last))
         } else if free_end
@@ -408,6 +441,27 @@ impl BeatSync {
         } else {
             None
         }
+    }
+
+    /// The source frame a free end at output frame `last` shows so that the first music
+    /// beat within [`PREVIEW_AIM_FRAMES`] after it meets its nearest kinematic beat, playing on
+    /// at rate 1: the hop that plays next starts pinned at that frame, too near the beat to
+    /// move it far itself.
+    fn preview_aim(
+        &self,
+        motion_beats: &[usize],
+        music_beats: &[usize],
+        last: usize,
+    ) -> Option<usize> {
+        let b = *music_beats.iter().find(|&&b| b > last)?;
+        if b - last > PREVIEW_AIM_FRAMES {
+            return None;
+        }
+        let k = *motion_beats
+            .iter()
+            .filter(|&&k| k.abs_diff(b) <= self.max_shift_frames)
+            .min_by_key(|&&k| k.abs_diff(b))?;
+        (last + k).checked_sub(b)
     }
 
     /// Whether `out` output frames can show `src` source frames, between knots that are met
@@ -458,7 +512,9 @@ impl BeatSync {
 
     /// The frames `from..until` of `poses`, retimed onto `music_beats` as
     /// [`Self::apply_after`] does; the frames past `until` are not played but count toward
-    /// the speed minima near it, and the hop may end ahead into them.
+    /// the speed minima near it, and the hop may end ahead into them, or behind, where that
+    /// puts the next music beat on its kinematic beat for the hop that plays on from there
+    /// (`BeatSync::preview_aim`).
     pub fn apply_between(
         &self,
         poses: &[Pose],
@@ -574,6 +630,10 @@ impl BeatSync {
     ) -> (TimeMap, Synced) {
         let motion_beats = kinematic_beats(beat_points);
         let skating = Skating::of(positions, self.skate_weight);
+        let last = until.min(positions.len()).saturating_sub(1);
+        let aim = free_end
+            .then(|| self.preview_aim(&motion_beats, music_beats, last))
+            .flatten();
         let mut map = self.map_span(
             &motion_beats,
             music_beats,
@@ -582,9 +642,16 @@ impl BeatSync {
             until,
             positions.len(),
             free_end,
+            aim,
         );
         if self.closed_loop {
-            self.refine(&mut map, beat_points, music_beats, free_end);
+            let end = End {
+                last,
+                src_last: beat_points.len().saturating_sub(1),
+                free: free_end,
+                aim,
+            };
+            self.refine(&mut map, beat_points, music_beats, end);
         }
         let synced = Synced {
             matched: map.matched(),
@@ -792,6 +859,44 @@ mod tests {
         played.extend_from_slice(&late[150 + s.offset as usize..]);
         assert!(dip(&played).abs_diff(146) <= 1, "dip at {}", dip(&played));
         assert!(dip(&[&late[..75], &alone[..], &late[150..]].concat()) > 147);
+    }
+
+    /// A pelvis walking along x whose speed dips at each of `dips` (frames).
+    fn dipping(frames: usize, dips: &[f64]) -> Vec<Pose> {
+        let mut x = 0.0f32;
+        (0..frames)
+            .map(|i| {
+                let dip = dips
+                    .iter()
+                    .map(|&d| (-(i as f64 - d).powi(2) / 32.0).exp())
+                    .fold(0.0, f64::max);
+                x += ((1.0 - 0.9 * dip) / 30.0) as f32;
+                let mut p = Pose::standing();
+                p.root = Vec3::new(x, 0.0, 0.9);
+                p
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_hop_ends_where_the_next_hop_meets_its_first_beat() {
+        // Dips on the beats up to 130; beat 155, 6 frames past the hop's last frame, has its
+        // dip 4 frames late. The next hop starts pinned at the frame after the last one
+        // shown, too near beat 155 to move that dip onto it.
+        let beats = [30, 50, 70, 90, 110, 130, 155, 180];
+        let dance = dipping(200, &[30.0, 50.0, 70.0, 90.0, 110.0, 130.0, 159.0, 180.0]);
+        let first_dip = |dance: &[Pose]| kin(dance).into_iter().find(|&k| k > 150);
+        let late = first_dip(&dance).expect("a dip past the hop");
+        assert!((158..=160).contains(&late), "dip at {late}");
+        let (hop, s) = UNACCENTED.apply_between(&dance, &beats, 75, 150);
+        assert_eq!(hop[0], dance[75]);
+        assert_eq!(s.offset, late as isize - 155, "{s:?}");
+        // Played on at rate 1 from the frame after the last one shown, the dip is on the beat.
+        let mut played = dance[..75].to_vec();
+        played.extend_from_slice(&hop);
+        played.extend_from_slice(&dance[150 + s.offset as usize..]);
+        let dip = first_dip(&played).expect("a dip past the hop");
+        assert!(dip.abs_diff(155) <= 1, "dip at {dip}");
     }
 
     #[test]

@@ -3,7 +3,7 @@
 //! finds the minima weighs both. Refinement measures where the minima land and nudges or
 //! drops knots while that raises BAS over the stretch each one shapes.
 
-use super::{BeatSync, TimeMap};
+use super::{BeatSync, End, TimeMap};
 use crate::eval::bas::{SMOOTH_SIGMA_FRAMES, beat_align_score, gaussian_smooth, local_minima};
 use glam::Vec3;
 
@@ -31,16 +31,15 @@ impl BeatSync {
         map: &mut TimeMap,
         source: &[P],
         music_beats: &[usize],
-        free_end: bool,
+        end: End,
     ) {
-        let src_last = source.len().saturating_sub(1);
         for _ in 0..PASSES {
             let mut changed = false;
             let mut i = 1;
             while i + 1 < map.knots.len() {
                 let (lo, hi) = (map.knots[i - 1].0, map.knots[i + 1].0);
                 let mut best = (local_score(map, source, music_beats, lo, hi), None);
-                for candidate in self.moves(map, i, src_last, free_end) {
+                for candidate in self.moves(map, i, end) {
                     let score = local_score(&candidate, source, music_beats, lo, hi);
                     if score > best.0 + TIE {
                         best = (score, Some(candidate));
@@ -65,9 +64,8 @@ impl BeatSync {
     }
 
     /// The maps with knot `i` nudged or dropped that keep the rate bounds and shift limit.
-    fn moves(&self, map: &TimeMap, i: usize, src_last: usize, free_end: bool) -> Vec<TimeMap> {
+    fn moves(&self, map: &TimeMap, i: usize, end: End) -> Vec<TimeMap> {
         let knots = &map.knots;
-        let (_, last) = map.outputs();
         let ((b0, k0), (b, k)) = (knots[i - 1], knots[i]);
         let first_is_beat = i > 1;
         let next_is_end = i + 2 == knots.len();
@@ -81,7 +79,7 @@ impl BeatSync {
                 None => (knots[i - 1], first_is_beat),
             };
             if next_is_end {
-                out.push(self.end_after(prev.0, prev.1, last, src_last, free_end)?);
+                out.push(self.end_after(prev.0, prev.1, end)?);
             } else {
                 let ((b1, k1), (bn, kn)) = (prev.0, knots[i + 1]);
                 if bn <= b1 || !self.rate_ok(bn - b1, kn - k1, prev.1, true) {

@@ -12,16 +12,27 @@
 //! the offset in frames to the nearest offline beat (median, 10th and 90th percentile,
 //! share within 3 frames), and the share of offline beats after 5 s with a live beat within
 //! 3 frames (recall).
+//!
+//! A second table gives the offline track's tempo ([`edge_tempo`]) of the whole excerpt
+//! beside its tempo of the streamed envelope heard by 10, 20, 30 and 40 s: what re-tracking
+//! could take the tempo from then. Where the two differ, the offline beats come from music
+//! not yet heard, and no causal tracker can follow them.
 
 use pamd::audio::load_mono;
 use pamd::beat::retrack::{RetrackTempo, retrack};
 use pamd::beat::{Bpm, Octave, TrackerConfig};
-use pamd::features::{BEAT, Extractor, FeatureRow, HOP, SAMPLE_RATE, StreamingExtractor, events};
+use pamd::features::{
+    BEAT, Extractor, FRAME_RATE, FeatureRow, HOP, ONSET, SAMPLE_RATE, StreamingExtractor,
+    edge_tempo, events,
+};
 use pamd::live::hop_maker::HopSchedule;
 
 const SECONDS: usize = 60;
 /// Streamed beats before this frame are left out: the tracker is still finding the tempo.
 const SETTLED_FRAME: i64 = 150;
+
+/// Seconds of music heard at which the second table takes the heard tempo.
+const HEARD_BY_S: [usize; 4] = [10, 20, 30, 40];
 
 /// Live mode's hops for the shipped model's windows of 150 frames.
 const HOPS: HopSchedule = HopSchedule { window: 150 };
@@ -118,10 +129,12 @@ fn main() -> anyhow::Result<()> {
         "| song | offline beats | streamed beats | median offset | p10 / p90 | within 3 frames | recall | re-tracked beats | median offset | p10 / p90 | within 3 frames | recall |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let mut tempi = Vec::new();
     for path in &songs {
         let audio = load_mono(std::path::Path::new(path), SAMPLE_RATE)?;
         let audio = &audio[..audio.len().min(SAMPLE_RATE as usize * SECONDS)];
-        let offline = beat_frames(&Extractor::new().offline(audio)?.rows);
+        let offline_rows = Extractor::new().offline(audio)?.rows;
+        let offline = beat_frames(&offline_rows);
         let mut stream = StreamingExtractor::new(config);
         let mut rows = Vec::new();
         let mut envelope: Vec<f32> = Vec::new();
@@ -150,6 +163,32 @@ fn main() -> anyhow::Result<()> {
             retracked.len(),
             cells(&retracked, &offline),
         );
+        let offline_env: Vec<f32> = offline_rows.iter().map(|r| r[ONSET.start]).collect();
+        let heard_by = HEARD_BY_S.map(|s| {
+            let frames = (s as f64 * FRAME_RATE) as usize;
+            match envelope.get(..frames) {
+                Some(heard) => format!("{:.1}", edge_tempo(heard)),
+                None => "-".into(),
+            }
+        });
+        tempi.push(format!(
+            "| {name} | {:.1} | {} | {:.1} |",
+            edge_tempo(&offline_env),
+            heard_by.join(" | "),
+            edge_tempo(&envelope)
+        ));
+    }
+    let heads: Vec<String> = HEARD_BY_S
+        .iter()
+        .map(|s| format!("heard by {s} s"))
+        .collect();
+    println!(
+        "\nOffline tempo (BPM), of the excerpt and of the music heard so far:\n\n| song | excerpt | {} | all heard |",
+        heads.join(" | ")
+    );
+    println!("|---|---|{}---|", "---|".repeat(HEARD_BY_S.len()));
+    for row in &tempi {
+        println!("{row}");
     }
     Ok(())
 }

@@ -22,7 +22,7 @@ fn sway(robot: &pamd::robot::Robot, seconds: f64) -> RobotTrajectory {
         .iter()
         .enumerate()
         .map(|(j, joint)| {
-            let (lo, hi) = (joint.min.to_radians().0, joint.max.to_radians().0);
+            let (lo, hi) = joint.limits_radians();
             let (mid, amp) = (0.5 * (lo + hi), 0.2 * (hi - lo));
             (0..frames)
                 .map(|f| {

@@ -143,7 +143,7 @@ fn every_dance_plays_safely_on_every_shipped_robot() {
                 );
                 let trajectory = retargeter.motion(&motion);
                 for (j, joint) in robot.joints.iter().enumerate() {
-                    let (min, max) = (joint.min.to_radians().0, joint.max.to_radians().0);
+                    let (min, max) = joint.limits_radians();
                     let column = trajectory.column(j);
                     assert!(
                         column

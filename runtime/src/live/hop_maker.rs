@@ -389,7 +389,7 @@ impl HopMaker {
             let moved = before
                 .checked_sub(1)
                 .map_or(0.0, |last| col[last] - self.sent[last * joints + j]);
-            let (min, max) = (joint.min.to_radians().0, joint.max.to_radians().0);
+            let (min, max) = joint.limits_radians();
             for i in 0..frames {
                 let s = ((i + 1) as f32 / FIT_SEAM_FRAMES as f32).min(1.0);
                 let left = 1.0 - s * s * (3.0 - 2.0 * s);

@@ -285,10 +285,8 @@ impl<'r> Player<'r> {
                 source,
             })?;
         for (i, joint) in self.robot.joints.iter().enumerate() {
-            let here = joint
-                .from_ticks(self.present[i])
-                .0
-                .clamp(joint.min.to_radians().0, joint.max.to_radians().0);
+            let (min, max) = joint.limits_radians();
+            let here = joint.from_ticks(self.present[i]).0.clamp(min, max);
             self.from[i] = here;
             self.limiters[i] = joint.rate_limiter(Radians(here));
             self.goals[i].position = joint.to_ticks(Radians(here));

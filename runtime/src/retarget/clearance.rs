@@ -94,9 +94,7 @@ fn arm_points(
 }
 
 fn limits(robot: &Robot, function: JointFunction) -> Option<(f32, f32)> {
-    robot
-        .joint(function)
-        .map(|j| (j.min.to_radians().0, j.max.to_radians().0))
+    robot.joint(function).map(|j| j.limits_radians())
 }
 
 /// The shoulder roll each arm (left, right) needs to clear the body at its present pitch and

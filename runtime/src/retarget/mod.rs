@@ -194,7 +194,7 @@ impl<'r> Retargeter<'r> {
     pub fn limited_frame(&self, human: &HumanFrame, reference: &StanceReference, out: &mut [f32]) {
         let angles = self.frame(human, reference);
         for (o, joint) in out.iter_mut().zip(&self.robot.joints) {
-            let (min, max) = (joint.min.to_radians().0, joint.max.to_radians().0);
+            let (min, max) = joint.limits_radians();
             *o = limits::soft_clamp(angles.get(joint.function), min, max, soft_margin(min, max));
         }
     }
@@ -239,7 +239,7 @@ impl<'r> Retargeter<'r> {
                 joint.max_velocity.to_radians_per_second().0,
                 joint.max_accel.to_radians_per_second2().0,
             );
-            let (min, max) = (joint.min.to_radians().0, joint.max.to_radians().0);
+            let (min, max) = joint.limits_radians();
             for v in col.iter_mut() {
                 *v = v.clamp(min, max);
             }
@@ -282,7 +282,7 @@ impl<'r> Retargeter<'r> {
             if lack[side].iter().all(|&l| l == 0.0) {
                 continue;
             }
-            let (min, max) = (joints[c].min.to_radians().0, joints[c].max.to_radians().0);
+            let (min, max) = joints[c].limits_radians();
             let lift = limits::smooth_cover(&lack[side], half);
             for (v, l) in columns[c].iter_mut().zip(lift) {
                 *v = (*v + l).clamp(min, max);
@@ -307,7 +307,7 @@ impl<'r> Retargeter<'r> {
             }
         }
         for (col, joint) in columns.iter_mut().zip(joints) {
-            let (min, max) = (joint.min.to_radians().0, joint.max.to_radians().0);
+            let (min, max) = joint.limits_radians();
             let margin = soft_margin(min, max);
             for v in col.iter_mut() {
                 *v = limits::soft_clamp(*v, min, max, margin);

@@ -170,6 +170,12 @@ impl Joint {
         )
     }
 
+    /// The joint limits as plain radians, lowest first: the units the retargeting's angle
+    /// columns and the output loop's limiters work in.
+    pub fn limits_radians(&self) -> (f32, f32) {
+        (self.min.to_radians().0, self.max.to_radians().0)
+    }
+
     /// The servo angle of a joint angle.
     pub fn joint_to_servo(&self, joint: Degrees) -> Degrees {
         Degrees(self.direction * joint.0 + self.zero_offset.0)

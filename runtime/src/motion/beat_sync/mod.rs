@@ -75,6 +75,19 @@ struct End {
     aim: Option<usize>,
 }
 
+impl End {
+    /// The end of a map whose output frames stop before `until`, over `frames` source
+    /// frames.
+    fn of(until: usize, frames: usize, free: bool, aim: Option<usize>) -> Self {
+        End {
+            last: until.min(frames).saturating_sub(1),
+            src_last: frames.saturating_sub(1),
+            free,
+            aim,
+        }
+    }
+}
+
 /// Points per segment at which the rate is checked against its bounds.
 const RATE_SAMPLES: usize = 32;
 
@@ -309,48 +322,34 @@ impl BeatSync {
     /// With no poses to weigh, [`Self::skate_weight`] is not used.
     pub fn map(&self, motion_beats: &[usize], music_beats: &[usize], frames: usize) -> TimeMap {
         let none = Skating::default();
-        self.map_span(
-            motion_beats,
-            music_beats,
-            &none,
-            0,
-            frames,
-            frames,
-            false,
-            None,
-        )
+        let end = End::of(frames, frames, false, None);
+        self.map_span(motion_beats, music_beats, &none, 0, end)
     }
 
-    /// The map for output frames `start..end` of `frames` source frames, starting at source
-    /// frame `start`. With `free_end`, the last output frame may show another source frame:
-    /// after the last beat met the dance plays on at rate 1, behind, or ahead into the
-    /// source frames past `end`, or on to the source frame `aim` where the rate allows
+    /// The map for output frames `start..=finish.last`, starting at source frame `start`.
+    /// With a free end, the last output frame may show another source frame: after the last
+    /// beat met the dance plays on at rate 1, behind, or ahead into the source frames past
+    /// it, or on to the source frame `finish.aim` where the rate allows
     /// ([`Self::preview_aim`]). The matching weighs the beats met against the skating added.
-    #[allow(clippy::too_many_arguments)]
     fn map_span(
         &self,
         motion_beats: &[usize],
         music_beats: &[usize],
         skating: &Skating,
         start: usize,
-        end: usize,
-        frames: usize,
-        free_end: bool,
-        aim: Option<usize>,
+        finish: End,
     ) -> TimeMap {
-        let last = end.min(frames).saturating_sub(1);
-        let src_last = frames.saturating_sub(1);
-        let finish = End {
+        let End {
             last,
             src_last,
             free: free_end,
-            aim,
-        };
+            ..
+        } = finish;
         let identity = TimeMap {
             knots: vec![(start.min(last), start.min(last)), (last, last)],
             accent: self.accent,
         };
-        if frames < start + 2 {
+        if src_last < start + 1 {
             return identity;
         }
         let inside = |f: usize| f > start && f < last;
@@ -630,27 +629,14 @@ impl BeatSync {
     ) -> (TimeMap, Synced) {
         let motion_beats = kinematic_beats(beat_points);
         let skating = Skating::of(positions, self.skate_weight);
-        let last = until.min(positions.len()).saturating_sub(1);
-        let aim = free_end
-            .then(|| self.preview_aim(&motion_beats, music_beats, last))
+        // The source frames both the feet and the beat points cover.
+        let frames = positions.len().min(beat_points.len());
+        let mut end = End::of(until, frames, free_end, None);
+        end.aim = free_end
+            .then(|| self.preview_aim(&motion_beats, music_beats, end.last))
             .flatten();
-        let mut map = self.map_span(
-            &motion_beats,
-            music_beats,
-            &skating,
-            from,
-            until,
-            positions.len(),
-            free_end,
-            aim,
-        );
+        let mut map = self.map_span(&motion_beats, music_beats, &skating, from, end);
         if self.closed_loop {
-            let end = End {
-                last,
-                src_last: beat_points.len().saturating_sub(1),
-                free: free_end,
-                aim,
-            };
             self.refine(&mut map, beat_points, music_beats, end);
         }
         let synced = Synced {

@@ -133,8 +133,8 @@ fn main() -> anyhow::Result<()> {
     for path in &songs {
         let audio = load_mono(std::path::Path::new(path), SAMPLE_RATE)?;
         let audio = &audio[..audio.len().min(SAMPLE_RATE as usize * SECONDS)];
-        let offline_rows = Extractor::new().offline(audio)?.rows;
-        let offline = beat_frames(&offline_rows);
+        let offline_features = Extractor::new().offline(audio)?;
+        let offline = beat_frames(&offline_features.rows);
         let mut stream = StreamingExtractor::new(config);
         let mut rows = Vec::new();
         let mut envelope: Vec<f32> = Vec::new();
@@ -163,7 +163,6 @@ fn main() -> anyhow::Result<()> {
             retracked.len(),
             cells(&retracked, &offline),
         );
-        let offline_env: Vec<f32> = offline_rows.iter().map(|r| r[ONSET.start]).collect();
         let heard_by = HEARD_BY_S.map(|s| {
             let frames = (s as f64 * FRAME_RATE) as usize;
             match envelope.get(..frames) {
@@ -173,7 +172,7 @@ fn main() -> anyhow::Result<()> {
         });
         tempi.push(format!(
             "| {name} | {:.1} | {} | {:.1} |",
-            edge_tempo(&offline_env),
+            edge_tempo(&offline_features.column(ONSET.start)),
             heard_by.join(" | "),
             edge_tempo(&envelope)
         ));

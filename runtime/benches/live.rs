@@ -751,8 +751,6 @@ fn main() {
             {
                 Ok(r) => r,
                 Err(e) => {
-                    // The cause without tract's backtrace.
-                    let e = e.split("\n\nStack backtrace").next().unwrap_or(&e);
                     println!(
                         "| {label} | tract could not run it: {} | | |",
                         e.replace('\n', " ")

@@ -163,17 +163,27 @@ fn a_corrupt_onnx_file_is_named() {
     );
     tables(&dir, 1000);
     std::fs::write(dir.join("music_encoder.onnx"), b"not a protobuf at all").unwrap();
-    let out = generate(&[
-        dir.join("song.wav").to_str().unwrap(),
-        "-o",
-        dir.join("d.npz").to_str().unwrap(),
-        "--model",
-        dir.to_str().unwrap(),
-    ]);
+    // tract's cause is given as its chain, without the backtrace its errors capture where
+    // RUST_BACKTRACE is set.
+    let out = Command::new(PAMD)
+        .arg("generate")
+        .args([
+            dir.join("song.wav").to_str().unwrap(),
+            "-o",
+            dir.join("d.npz").to_str().unwrap(),
+            "--model",
+            dir.to_str().unwrap(),
+        ])
+        .env("RUST_BACKTRACE", "1")
+        .output()
+        .expect("run pamd generate");
     assert!(!out.status.success());
     let err = stderr(&out);
     assert!(err.contains("music_encoder.onnx"), "{err}");
+    assert!(err.contains("Protobuf"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
+    assert!(!err.contains("backtrace"), "{err}");
+    assert!(err.lines().count() < 10, "{err}");
     // A file the manifest names but the folder lacks.
     std::fs::remove_file(dir.join("music_encoder.onnx")).unwrap();
     let out = generate(&[

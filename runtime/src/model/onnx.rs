@@ -40,10 +40,12 @@ impl std::fmt::Debug for OnnxPlan {
     }
 }
 
-fn onnx_error(path: &Path, e: impl std::fmt::Debug) -> ModelError {
+/// tract's error as its cause chain on one line (`{:#}`): its `Debug` form would add a stack
+/// backtrace wherever `RUST_BACKTRACE` is set.
+fn onnx_error(path: &Path, e: impl std::fmt::Display) -> ModelError {
     ModelError::Onnx {
         path: path.into(),
-        reason: format!("{e:?}"),
+        reason: format!("{e:#}"),
     }
 }
 
@@ -204,10 +206,10 @@ impl OnnxPlan {
         Ok(())
     }
 
-    fn run_error(&self, e: impl std::fmt::Debug) -> ModelError {
+    fn run_error(&self, e: impl std::fmt::Display) -> ModelError {
         ModelError::Run {
             model: self.name.clone(),
-            reason: format!("{e:?}"),
+            reason: format!("{e:#}"),
         }
     }
 }

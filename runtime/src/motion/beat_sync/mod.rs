@@ -77,13 +77,13 @@ struct End {
 
 impl End {
     /// The end of a map whose output frames stop before `until`, over `frames` source
-    /// frames.
-    fn of(until: usize, frames: usize, free: bool, aim: Option<usize>) -> Self {
+    /// frames, aiming at no source frame.
+    fn of(until: usize, frames: usize, free: bool) -> Self {
         End {
             last: until.min(frames).saturating_sub(1),
             src_last: frames.saturating_sub(1),
             free,
-            aim,
+            aim: None,
         }
     }
 }
@@ -322,7 +322,7 @@ impl BeatSync {
     /// With no poses to weigh, [`Self::skate_weight`] is not used.
     pub fn map(&self, motion_beats: &[usize], music_beats: &[usize], frames: usize) -> TimeMap {
         let none = Skating::default();
-        let end = End::of(frames, frames, false, None);
+        let end = End::of(frames, frames, false);
         self.map_span(motion_beats, music_beats, &none, 0, end)
     }
 
@@ -631,7 +631,7 @@ impl BeatSync {
         let skating = Skating::of(positions, self.skate_weight);
         // The source frames both the feet and the beat points cover.
         let frames = positions.len().min(beat_points.len());
-        let mut end = End::of(until, frames, free_end, None);
+        let mut end = End::of(until, frames, free_end);
         end.aim = free_end
             .then(|| self.preview_aim(&motion_beats, music_beats, end.last))
             .flatten();

@@ -16,9 +16,15 @@ fn temp_dir(test: &str) -> PathBuf {
 }
 
 fn generate(args: &[&str]) -> Output {
+    generate_with_env(args, &[])
+}
+
+/// `pamd generate` with `env` set besides this process's environment.
+fn generate_with_env(args: &[&str], env: &[(&str, &str)]) -> Output {
     Command::new(PAMD)
         .arg("generate")
         .args(args)
+        .envs(env.iter().copied())
         .output()
         .expect("run pamd generate")
 }
@@ -165,18 +171,16 @@ fn a_corrupt_onnx_file_is_named() {
     std::fs::write(dir.join("music_encoder.onnx"), b"not a protobuf at all").unwrap();
     // tract's cause is given as its chain, without the backtrace its errors capture where
     // RUST_BACKTRACE is set.
-    let out = Command::new(PAMD)
-        .arg("generate")
-        .args([
+    let out = generate_with_env(
+        &[
             dir.join("song.wav").to_str().unwrap(),
             "-o",
             dir.join("d.npz").to_str().unwrap(),
             "--model",
             dir.to_str().unwrap(),
-        ])
-        .env("RUST_BACKTRACE", "1")
-        .output()
-        .expect("run pamd generate");
+        ],
+        &[("RUST_BACKTRACE", "1")],
+    );
     assert!(!out.status.success());
     let err = stderr(&out);
     assert!(err.contains("music_encoder.onnx"), "{err}");

@@ -66,7 +66,7 @@ impl BeatSync {
     /// The maps with knot `i` nudged or dropped that keep the rate bounds and shift limit.
     fn moves(&self, map: &TimeMap, i: usize, end: End) -> Vec<TimeMap> {
         let knots = &map.knots;
-        let ((b0, k0), (b, k)) = (knots[i - 1], knots[i]);
+        let ((b0, k0), (b, k), next) = (knots[i - 1], knots[i], knots[i + 1].0);
         let first_is_beat = i > 1;
         let next_is_end = i + 2 == knots.len();
         let with = |middle: Option<(usize, usize)>| -> Option<TimeMap> {
@@ -93,7 +93,9 @@ impl BeatSync {
             })
         };
         let mut moves: Vec<TimeMap> = (b.saturating_sub(NUDGE_FRAMES)..=b + NUDGE_FRAMES)
-            .filter(|&to| to != b && to > b0 && to.abs_diff(k) <= self.max_shift_frames)
+            .filter(|&to| {
+                to != b && to > b0 && to < next && to.abs_diff(k) <= self.max_shift_frames
+            })
             .filter(|&to| self.rate_ok(to - b0, k - k0, first_is_beat, true))
             .filter_map(|to| with(Some((to, k))))
             .collect();
@@ -154,4 +156,32 @@ fn local_score<P: AsRef<[Vec3]>>(
         .filter(|&b| b >= lo && b <= hi)
         .collect();
     beat_align_score(&beats, &minima) * beats.len() as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A knot nudged toward the end stays before it, so every candidate map still runs
+    /// forward: the end knot after a nudged one is measured from it.
+    #[test]
+    fn a_knot_next_to_the_end_is_not_nudged_past_it() {
+        let sync = BeatSync::robot();
+        let end = End::of(40, 60, true);
+        let map = TimeMap {
+            knots: vec![(0, 0), (38, 36), (39, 39)],
+            accent: 0.0,
+        };
+        let moves = sync.moves(&map, 1, end);
+        assert!(!moves.is_empty());
+        for m in &moves {
+            assert!(
+                m.knots
+                    .windows(2)
+                    .all(|w| w[0].0 < w[1].0 && w[0].1 < w[1].1),
+                "{:?}",
+                m.knots
+            );
+        }
+    }
 }

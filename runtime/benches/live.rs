@@ -470,7 +470,7 @@ fn offline(dir: &Path, song: &Song) -> Result<Offline, String> {
     let robot = pamd::robot::load("op3").map_err(|e| e.to_string())?;
     let retargeter = Retargeter::new(&robot, Options::default());
     let shown = retargeter.motion_points(&dance.motion);
-    let on_robot = BeatSync::default()
+    let on_robot = BeatSync::robot()
         .apply_motion_on(&dance.motion, &shown, &beats)
         .0;
     let pts = retargeter.motion_points(&on_robot);

@@ -4,7 +4,8 @@
 //! BAS is defined), each above its chance level.
 //!
 //!     cargo run --release -p pamd --example robot_bas -- [--seconds S] [--seeds N[,N...]]
-//!         [--runs RUN[,RUN...]] [--servos] [--aim-offline-beats] SONG...
+//!         [--runs RUN[,RUN...]] [--servos] [--aim-offline-beats] [--beat-sync-rate R]
+//!         [--beat-sync-shift F] SONG...
 //!
 //! First table, per song at the first seed: the offline dance (`pamd generate`'s) unsynced,
 //! synced on its own joints (the default of `pamd generate`) and synced on the robot's
@@ -21,6 +22,9 @@
 //! --record` scores a recording. `--aim-offline-beats` syncs every live hop to the offline
 //! beat track instead of the beats it heard or predicted (as `live_replay`'s flag does): what
 //! the robot loses with perfect beats is the hops' own cost, the rest is the live beats'.
+//! `--beat-sync-rate` and `--beat-sync-shift` set beat sync's bounds for the offline and live
+//! dances alike, in place of each body's own (`BeatSync::robot` on the robot's, the
+//! default on the dance's).
 
 use anyhow::Context;
 use glam::Vec3;
@@ -59,6 +63,8 @@ struct LiveRun {
     steps: Option<usize>,
     /// Sync every hop to the offline beat track instead of its own (`--aim-offline-beats`).
     aim_offline: bool,
+    /// Beat sync's bounds where the flags set them.
+    bounds: Bounds,
 }
 
 impl std::str::FromStr for LiveRun {
@@ -80,6 +86,7 @@ impl std::str::FromStr for LiveRun {
                 .map_err(|_| parse("sync on", sync_on))?,
             steps,
             aim_offline: false,
+            bounds: Bounds::default(),
         })
     }
 }
@@ -101,6 +108,24 @@ impl std::fmt::Display for LiveRun {
             write!(f, ", aimed at the offline beats")?;
         }
         Ok(())
+    }
+}
+
+/// Beat sync's bounds where `--beat-sync-rate` or `--beat-sync-shift` set them.
+#[derive(Debug, Clone, Copy, Default)]
+struct Bounds {
+    rate: Option<f64>,
+    shift: Option<usize>,
+}
+
+impl Bounds {
+    /// `base` with the bounds set here.
+    fn on(self, base: BeatSync) -> BeatSync {
+        BeatSync {
+            max_rate: self.rate.unwrap_or(base.max_rate),
+            max_shift_frames: self.shift.unwrap_or(base.max_shift_frames),
+            ..base
+        }
     }
 }
 
@@ -160,6 +185,7 @@ fn live_bas(
     let config = LiveConfig {
         mode: run.mode,
         sync_on: run.sync_on,
+        beat_sync: Some(run.bounds.on(run.sync_on.bounds())),
         ..LiveConfig::default()
     };
     let mut windows = ModelWindows::load(dir, Threads(1), seed)?;
@@ -194,6 +220,7 @@ fn main() -> anyhow::Result<()> {
     let mut runs: Vec<LiveRun> = parse_list(LIVE_RUNS)?;
     let mut servos = false;
     let mut aim = false;
+    let mut bounds = Bounds::default();
     let mut songs: Vec<PathBuf> = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
@@ -203,23 +230,32 @@ fn main() -> anyhow::Result<()> {
             "--runs" => runs = parse_list(&args.next().context("--runs RUN[,RUN...]")?)?,
             "--servos" => servos = true,
             "--aim-offline-beats" => aim = true,
+            "--beat-sync-rate" => {
+                bounds.rate = Some(args.next().context("--beat-sync-rate R")?.parse()?)
+            }
+            "--beat-sync-shift" => {
+                bounds.shift = Some(args.next().context("--beat-sync-shift F")?.parse()?)
+            }
             _ => songs.push(arg.into()),
         }
     }
     for run in &mut runs {
         run.aim_offline = aim;
+        run.bounds = bounds;
     }
     anyhow::ensure!(
         !songs.is_empty() && !seeds.is_empty() && !runs.is_empty(),
-        "usage: robot_bas [--seconds S] [--seeds N[,N...]] [--runs RUN[,RUN...]] [--servos] [--aim-offline-beats] SONG..."
+        "usage: robot_bas [--seconds S] [--seeds N[,N...]] [--runs RUN[,RUN...]] [--servos] [--aim-offline-beats] [--beat-sync-rate R] [--beat-sync-shift F] SONG..."
     );
     let robot = pamd::robot::load("op3")?;
     let retargeter = Retargeter::new(&robot, Options::default());
     let dir = common::model_dir();
-    let sync = BeatSync {
+    // As `pamd generate` syncs: on the dance's joints, or with `--beat-sync-robot op3`.
+    let whole = |base| BeatSync {
         skate_weight: WHOLE_DANCE_SKATE_WEIGHT,
-        ..BeatSync::default()
+        ..bounds.on(base)
     };
+    let (dance_sync, robot_sync) = (whole(BeatSync::default()), whole(BeatSync::robot()));
     println!(
         "Model {}, seeds {seeds:?}, first {seconds} s; BAS − chance.\n",
         dir.display()
@@ -242,7 +278,7 @@ fn main() -> anyhow::Result<()> {
             let off = common::offline_dance(&dir, samples.clone(), seed)
                 .with_context(|| format!("generating for {}", path.display()))?;
             let unsynced = retargeter.motion_points(&off.motion);
-            let (robot_synced, _) = sync.apply_motion_on(&off.motion, &unsynced, &off.beats);
+            let (robot_synced, _) = robot_sync.apply_motion_on(&off.motion, &unsynced, &off.beats);
             let robot_synced_points = retargeter.motion_points(&robot_synced);
             let on_robot = if servos {
                 servo_bas(&robot, &mut retargeter.motion(&robot_synced), &off.beats)?
@@ -250,7 +286,7 @@ fn main() -> anyhow::Result<()> {
                 bas(&robot_synced_points, &off.beats)
             };
             if s == 0 {
-                let (dance_synced, _) = sync.apply_motion(&off.motion, &off.beats);
+                let (dance_synced, _) = dance_sync.apply_motion(&off.motion, &off.beats);
                 let dance_synced_points = retargeter.motion_points(&dance_synced);
                 let mut row = format!("| {name} |");
                 for (i, (motion, points)) in [

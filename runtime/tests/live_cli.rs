@@ -103,6 +103,11 @@ fn live_mode_dances_a_file_played_as_live() {
     assert!(err.contains("guidance weight -2"), "{err}");
     let err = refused(&["--threads", "0"], &song);
     assert!(err.contains("--threads 0"), "{err}");
+    let err = refused(&["--beat-sync-rate=0.5"], &song);
+    assert!(
+        err.contains("--beat-sync-rate 0.5: expected a rate"),
+        "{err}"
+    );
 }
 
 #[test]

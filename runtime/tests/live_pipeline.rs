@@ -241,12 +241,12 @@ fn delay_mode_dances_to_a_groove() {
 
 #[test]
 fn beat_sync_retimes_the_hops_and_inpaints_what_was_played() {
-    run(LiveMode::Lookahead, Some(BeatSync::default()));
+    run(LiveMode::Lookahead, LiveConfig::default().beat_sync);
 }
 
 #[test]
 fn beat_synced_delay_mode_plays_what_the_replay_makes() {
-    run(LiveMode::Delay, Some(BeatSync::default()));
+    run(LiveMode::Delay, LiveConfig::default().beat_sync);
 }
 
 /// The right arm rises on the music's clock: each rise the robot made in the dance comes

@@ -54,12 +54,14 @@ pub struct GenerateArgs {
     /// Keep the model's timing: do not move the dance's speed minima onto the beats.
     #[arg(long)]
     no_beat_sync: bool,
-    /// Beat sync: the fastest local playback rate (its inverse the slowest).
-    #[arg(long, value_name = "RATE", default_value_t = BeatSync::default().max_rate)]
-    beat_sync_rate: f64,
-    /// Beat sync: the farthest a speed minimum moves to meet a beat, frames.
-    #[arg(long, value_name = "FRAMES", default_value_t = BeatSync::default().max_shift_frames)]
-    beat_sync_shift: usize,
+    /// Beat sync: the fastest local playback rate, its inverse the slowest (default: 1.5,
+    /// or 2.25 with --beat-sync-robot).
+    #[arg(long, value_name = "RATE")]
+    beat_sync_rate: Option<f64>,
+    /// Beat sync: the farthest a speed minimum moves to meet a beat, frames (default: 6, or
+    /// 12 with --beat-sync-robot).
+    #[arg(long, value_name = "FRAMES")]
+    beat_sync_shift: Option<usize>,
     /// Beat sync: how much slower the dance plays at a beat it met than around it, 0 to 0.5.
     #[arg(long, value_name = "SHARE", default_value_t = BeatSync::default().accent)]
     beat_sync_accent: f64,
@@ -92,11 +94,10 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     if let Some(e) = args.eta {
         ddim_eta(e).with_context(|| format!("--eta {e}"))?;
     }
-    if !(args.beat_sync_rate.is_finite() && args.beat_sync_rate >= 1.0) {
-        bail!(
-            "--beat-sync-rate {}: expected a rate of 1 or more",
-            args.beat_sync_rate
-        );
+    if let Some(rate) = args.beat_sync_rate
+        && !(rate.is_finite() && rate >= 1.0)
+    {
+        bail!("--beat-sync-rate {rate}: expected a rate of 1 or more");
     }
     if !(0.0..=0.5).contains(&args.beat_sync_accent) {
         bail!(
@@ -196,9 +197,14 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
             &feats.rows[..frames.min(feats.rows.len())],
             features::BEAT.start,
         );
+        let bounds = if robot.is_some() {
+            BeatSync::robot()
+        } else {
+            BeatSync::default()
+        };
         let sync = BeatSync {
-            max_shift_frames: args.beat_sync_shift,
-            max_rate: args.beat_sync_rate,
+            max_shift_frames: args.beat_sync_shift.unwrap_or(bounds.max_shift_frames),
+            max_rate: args.beat_sync_rate.unwrap_or(bounds.max_rate),
             accent: args.beat_sync_accent,
             closed_loop: !args.beat_sync_open_loop,
             skate_weight: args.beat_sync_skate,

@@ -10,7 +10,6 @@ use crate::eval::plausibility::{PoseScorer, threshold_of};
 use crate::live::{
     LiveConfig, LiveMode, PlausibilityMode, PlausibilityMonitor, SyncOn, WindowGenerator,
 };
-use crate::motion::beat_sync::BeatSync;
 use crate::playback::{EndReason, Hooks, PlayConfig, PlayReport, Player, Recording};
 use crate::retarget::LegMode;
 use crate::sampler::Solver;
@@ -58,6 +57,14 @@ pub struct LiveArgs {
     /// Keep the model's timing: do not move each hop's speed minima onto the beats.
     #[arg(long)]
     no_beat_sync: bool,
+    /// Beat sync: the fastest local playback rate, its inverse the slowest (default: 2.25
+    /// synced on the robot, 1.5 on the dance).
+    #[arg(long, value_name = "RATE")]
+    beat_sync_rate: Option<f64>,
+    /// Beat sync: the farthest a speed minimum moves to meet a beat, frames (default: 12
+    /// synced on the robot, 6 on the dance).
+    #[arg(long, value_name = "FRAMES")]
+    beat_sync_shift: Option<usize>,
     /// Whose speed minima beat sync moves onto the beats: the robot's body as retargeted,
     /// or the generated dance's own joints.
     #[arg(long, value_enum, value_name = "WHOSE", default_value_t = SyncOn::Robot)]
@@ -206,6 +213,16 @@ pub fn run_with(
             args.delay
         );
     }
+    let mut sync = args.beat_sync_on.bounds();
+    if let Some(rate) = args.beat_sync_rate {
+        if !(rate.is_finite() && rate >= 1.0) {
+            bail!("--beat-sync-rate {rate}: expected a rate of 1 or more");
+        }
+        sync.max_rate = rate;
+    }
+    if let Some(shift) = args.beat_sync_shift {
+        sync.max_shift_frames = shift;
+    }
     let robot = crate::robot::load(&args.robot)
         .with_context(|| format!("loading robot '{}'", args.robot))?;
     let audio = LiveAudio::new(source(&args)?).context("bringing the input to the feature rate")?;
@@ -213,7 +230,7 @@ pub fn run_with(
         mode: args.mode,
         delay_s: args.delay,
         legs: args.legs,
-        beat_sync: (!args.no_beat_sync).then(BeatSync::default),
+        beat_sync: (!args.no_beat_sync).then_some(sync),
         sync_on: args.beat_sync_on,
         retrack_beats: !args.no_retrack,
         loop_rate_hz: args.rate,

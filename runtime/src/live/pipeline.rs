@@ -43,6 +43,17 @@ pub enum SyncOn {
     Dance,
 }
 
+impl SyncOn {
+    /// Beat sync's default bounds for timing this body: [`BeatSync::robot`]'s for the
+    /// robot's, the dance's own ([`BeatSync::default`]) for the dance's.
+    pub fn bounds(self) -> BeatSync {
+        match self {
+            SyncOn::Robot => BeatSync::robot(),
+            SyncOn::Dance => BeatSync::default(),
+        }
+    }
+}
+
 /// The least delay delay mode can keep: the 2.5 s a window needs beyond its new frames
 /// plus the 56 frames (1.87 s) the streaming features run behind the audio
 /// ([`crate::features::StreamingExtractor`]); generation time comes on top.
@@ -60,8 +71,8 @@ pub struct LiveConfig {
     pub lead_s: f64,
     /// Leg mode of the retargeting.
     pub legs: LegMode,
-    /// Retime each hop so its speed minima meet the window's beats; `None` keeps the model's
-    /// timing.
+    /// Retime each hop so its speed minima meet the window's beats, within these bounds
+    /// (by default [`SyncOn::bounds`] of `sync_on`); `None` keeps the model's timing.
     pub beat_sync: Option<BeatSync>,
     /// Whose speed minima beat sync moves.
     pub sync_on: SyncOn,
@@ -95,7 +106,7 @@ impl Default for LiveConfig {
             delay_s: 5.0,
             lead_s: 0.8,
             legs: LegMode::Stance,
-            beat_sync: Some(BeatSync::default()),
+            beat_sync: Some(SyncOn::default().bounds()),
             sync_on: SyncOn::default(),
             tracker: TrackerConfig::default(),
             retrack_beats: true,

@@ -58,6 +58,29 @@ impl Default for BeatSync {
     }
 }
 
+impl BeatSync {
+    /// The bounds for timing a robot's body rather than a human dance: a kinematic beat
+    /// moves up to [`ROBOT_MAX_SHIFT_FRAMES`], at up to [`ROBOT_MAX_RATE`]. The dance's
+    /// bounds keep its own timing and feet; a robot's stance feet stay planted whatever the
+    /// rate, and its body shows fewer speed minima to move.
+    pub fn robot() -> Self {
+        Self {
+            max_shift_frames: ROBOT_MAX_SHIFT_FRAMES,
+            max_rate: ROBOT_MAX_RATE,
+            ..Self::default()
+        }
+    }
+}
+
+/// [`BeatSync::robot`]'s farthest move, frames (0.4 s). With [`ROBOT_MAX_RATE`], the OP3's
+/// read-back BAS over nine songs and ten seeds rose on every song in both live modes and
+/// offline, with no fall, slip or tracking loss in the physics check (model card, "Wider
+/// bounds on the robot's body").
+pub const ROBOT_MAX_SHIFT_FRAMES: usize = 12;
+
+/// [`BeatSync::robot`]'s fastest local rate (its inverse the slowest).
+pub const ROBOT_MAX_RATE: f64 = 2.25;
+
 /// How many earlier pairs the matching looks back over for each pair (besides the start).
 const LOOKBACK: usize = 256;
 

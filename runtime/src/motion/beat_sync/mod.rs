@@ -62,7 +62,7 @@ impl BeatSync {
     /// The bounds for timing a robot's body rather than a human dance: a kinematic beat
     /// moves up to [`ROBOT_MAX_SHIFT_FRAMES`], at up to [`ROBOT_MAX_RATE`]. The dance's
     /// bounds keep its own timing and feet; a robot's stance feet stay planted whatever the
-    /// rate, and its body shows fewer speed minima to move.
+    /// rate.
     pub fn robot() -> Self {
         Self {
             max_shift_frames: ROBOT_MAX_SHIFT_FRAMES,

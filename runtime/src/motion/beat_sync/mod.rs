@@ -74,8 +74,8 @@ impl BeatSync {
 
 /// [`BeatSync::robot`]'s farthest move, frames (0.4 s). With [`ROBOT_MAX_RATE`], the OP3's
 /// read-back BAS over nine songs and ten seeds rose on every song in both live modes and
-/// offline, with no fall, slip or tracking loss in the physics check (model card, "Wider
-/// bounds on the robot's body").
+/// offline; in the physics check no live recording fell, foot slip stayed under 0.2 cm and
+/// tracking did not change (model card, "Wider bounds on the robot's body").
 pub const ROBOT_MAX_SHIFT_FRAMES: usize = 12;
 
 /// [`BeatSync::robot`]'s fastest local rate (its inverse the slowest).

@@ -94,11 +94,6 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     if let Some(e) = args.eta {
         ddim_eta(e).with_context(|| format!("--eta {e}"))?;
     }
-    if let Some(rate) = args.beat_sync_rate
-        && !(rate.is_finite() && rate >= 1.0)
-    {
-        bail!("--beat-sync-rate {rate}: expected a rate of 1 or more");
-    }
     if !(0.0..=0.5).contains(&args.beat_sync_accent) {
         bail!(
             "--beat-sync-accent {}: expected a share from 0 to 0.5",
@@ -118,6 +113,12 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         ),
         None => None,
     };
+    let bounds = if robot.is_some() {
+        BeatSync::robot()
+    } else {
+        BeatSync::default()
+    };
+    let bounds = super::sync_bounds(bounds, args.beat_sync_rate, args.beat_sync_shift)?;
     let threads = super::model_threads(args.threads)?;
     let manifest = Manifest::load(&dir).with_context(|| {
         format!(
@@ -197,17 +198,11 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
             &feats.rows[..frames.min(feats.rows.len())],
             features::BEAT.start,
         );
-        let bounds = if robot.is_some() {
-            BeatSync::robot()
-        } else {
-            BeatSync::default()
-        };
         let sync = BeatSync {
-            max_shift_frames: args.beat_sync_shift.unwrap_or(bounds.max_shift_frames),
-            max_rate: args.beat_sync_rate.unwrap_or(bounds.max_rate),
             accent: args.beat_sync_accent,
             closed_loop: !args.beat_sync_open_loop,
             skate_weight: args.beat_sync_skate,
+            ..bounds
         };
         let (synced, s) = match &robot {
             Some(robot) => {

@@ -213,16 +213,11 @@ pub fn run_with(
             args.delay
         );
     }
-    let mut sync = args.beat_sync_on.bounds();
-    if let Some(rate) = args.beat_sync_rate {
-        if !(rate.is_finite() && rate >= 1.0) {
-            bail!("--beat-sync-rate {rate}: expected a rate of 1 or more");
-        }
-        sync.max_rate = rate;
-    }
-    if let Some(shift) = args.beat_sync_shift {
-        sync.max_shift_frames = shift;
-    }
+    let sync = super::sync_bounds(
+        args.beat_sync_on.bounds(),
+        args.beat_sync_rate,
+        args.beat_sync_shift,
+    )?;
     let robot = crate::robot::load(&args.robot)
         .with_context(|| format!("loading robot '{}'", args.robot))?;
     let audio = LiveAudio::new(source(&args)?).context("bringing the input to the feature rate")?;

@@ -9,9 +9,12 @@
 //! `--lead` sets how long before its hop is due lookahead starts a window (default 0.8 s).
 //! For each mode: the beats aimed at (after 5 s), the share within 3 frames of an offline
 //! beat (precision), and the share of offline beats with an aimed beat within 3 frames
-//! (recall). The last row pools every song.
+//! (recall), and the score BAS would give a motion whose beats fell on the aimed ones: each
+//! offline beat scores exp(−d² / 2σ²), d the frames to the nearest aimed beat, σ = 3
+//! ([`pamd::eval::bas::SCORE_SIGMA_FRAMES`]). The last row pools every song.
 
 use anyhow::Context;
+use pamd::eval::bas::SCORE_SIGMA_FRAMES;
 use pamd::features::{BEAT, Extractor, FeatureRow};
 use pamd::live::generator::{GenerateError, WindowGenerator};
 use pamd::live::hop_maker::HopMaker;
@@ -51,6 +54,8 @@ struct Agreement {
     on_beat: usize,
     offline: usize,
     found: usize,
+    /// Sum over the offline beats of their BAS-style score against the aimed beats.
+    score: f64,
 }
 
 impl Agreement {
@@ -71,6 +76,17 @@ impl Agreement {
             on_beat: aimed.iter().filter(|&&b| near(b, &offline)).count(),
             offline: offline.len(),
             found: offline.iter().filter(|&&o| near(o, &aimed)).count(),
+            score: offline
+                .iter()
+                .map(|&o| {
+                    let d = aimed
+                        .iter()
+                        .map(|&b| b.abs_diff(o))
+                        .min()
+                        .unwrap_or(usize::MAX);
+                    (-0.5 * (d as f64 / SCORE_SIGMA_FRAMES).powi(2)).exp()
+                })
+                .sum(),
         }
     }
 
@@ -79,15 +95,17 @@ impl Agreement {
         self.on_beat += other.on_beat;
         self.offline += other.offline;
         self.found += other.found;
+        self.score += other.score;
     }
 
     fn cells(&self) -> String {
         let share = |a: usize, b: usize| 100.0 * a as f64 / b.max(1) as f64;
         format!(
-            "{} | {:.1}% | {:.1}%",
+            "{} | {:.1}% | {:.1}% | {:.3}",
             self.aimed,
             share(self.on_beat, self.aimed),
-            share(self.found, self.offline)
+            share(self.found, self.offline),
+            self.score / self.offline.max(1) as f64
         )
     }
 }
@@ -111,9 +129,9 @@ fn main() -> anyhow::Result<()> {
     let robot = pamd::robot::load("op3")?;
     let modes = [LiveMode::Lookahead, LiveMode::Delay];
     println!(
-        "| song | offline beats | lookahead aimed | on beat | recall | delay aimed | on beat | recall |"
+        "| song | offline beats | lookahead aimed | on beat | recall | score | delay aimed | on beat | recall | score |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     let mut all = [Agreement::default(); 2];
     let mut offline_all = 0;
     for path in &songs {

@@ -13,6 +13,7 @@
 //! [`retrack`] gives some of the hindsight back to live hops made after their music is heard.
 
 pub mod bands;
+pub mod grid;
 pub mod phase;
 pub mod retrack;
 pub mod tempo;

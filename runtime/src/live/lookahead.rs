@@ -1,8 +1,11 @@
 //! Lookahead: the features of music not heard yet, predicted from the beat grid. Music
 //! repeats by bars, so the frames one bar (four beats) back stand in for the frames ahead;
 //! where the onset envelope has been heard past the rows, its onsets and beats are real.
+//! The beats ahead of re-tracked ones are the line through the latest of them
+//! ([`BeatGrid`]) rather than a copied bar, whose beats carry the tempo's error.
 
 use super::Heard;
+use crate::beat::grid::BeatGrid;
 use crate::beat::retrack::Retracked;
 use crate::features::{BEAT, FeatureRow, ONSET};
 
@@ -31,8 +34,8 @@ pub fn extend_by_bars(rows: &mut Vec<FeatureRow>, len: usize, beat_period_frames
 /// past them rows predicted by [`extend_by_bars`] from what was heard before, so a window
 /// that starts beyond the last heard row still repeats the music's last bars in phase.
 /// Predicted rows whose onsets are heard take them from the envelope. Frames that
-/// `retracked` covers take its beats in place of the live tracker's, before the prediction
-/// copies them.
+/// `retracked` covers take its beats in place of the live tracker's, and the frames after
+/// it take the beats of the grid through its last [`GRID_BEATS`] evenly spaced ones.
 pub fn window_features(
     heard: Heard<'_>,
     start: usize,
@@ -61,9 +64,25 @@ pub fn window_features(
         }
     }
     extend_by_bars(&mut rows, end - from, period);
+    let grid = retracked.zip(period).and_then(|(r, p)| {
+        BeatGrid::fit(&r.beats, p, GRID_BEATS).map(|grid| (grid, r.until.max(from)..end))
+    });
+    if let Some((grid, ahead)) = grid {
+        for row in &mut rows[ahead.start - from..] {
+            row[BEAT.start] = 0.0;
+        }
+        for b in grid.beats_in(ahead) {
+            rows[b - from][BEAT.start] = 1.0;
+        }
+    }
     rows.drain(..start - from);
     rows
 }
+
+/// Re-tracked beats the grid of the beats ahead is fitted through, at most: 24, eight
+/// seconds at 180 BPM. Over the 51 dance-with-melody and mma songs of
+/// `examples/aimed_beats`, 16, 24 and 32 scored alike and 6 or 8 worse.
+pub const GRID_BEATS: usize = 24;
 
 /// How much heard music a prediction may draw on: 8 s, two bars at 60 BPM.
 const HISTORY_FRAMES: usize = 240;
@@ -148,6 +167,38 @@ mod tests {
         for t in 20..130 {
             let want = if t % 5 == 2 { 1.0 } else { 0.0 };
             assert_eq!(beat(t), want, "frame {t}");
+        }
+    }
+
+    #[test]
+    fn beats_ahead_keep_the_re_tracked_beats_tempo_not_the_trackers() {
+        // Beats every 10.72 frames (rounded) to frame 240, a tempo of 11 frames a beat: a
+        // copied bar of 44 frames puts the beats ahead a frame later each bar.
+        let at = |i: usize| (3.0 + i as f64 * 10.72).round() as usize;
+        let rows = vec![[0.0; crate::features::FEATURE_DIM]; 240];
+        let envelope = vec![0.0; 240];
+        let heard = Heard {
+            rows: &rows,
+            envelope: &envelope,
+            beat_period_frames: Some(11.0),
+        };
+        let retracked = Retracked {
+            from: 0,
+            until: 240,
+            beats: (0..).map(at).take_while(|&b| b < 240).collect(),
+        };
+        let w = window_features(heard, 200, 150, Some(&retracked));
+        let ahead: Vec<usize> = (240..350)
+            .filter(|&t| w[t - 200][BEAT.start] > 0.5)
+            .collect();
+        let want: Vec<usize> = (0..)
+            .map(at)
+            .skip_while(|&b| b < 240)
+            .take_while(|&b| b < 350)
+            .collect();
+        assert_eq!(ahead.len(), want.len(), "{ahead:?} against {want:?}");
+        for (a, w) in ahead.iter().zip(&want) {
+            assert!(a.abs_diff(*w) <= 1, "{ahead:?} against {want:?}");
         }
     }
 

@@ -65,7 +65,7 @@ pub fn window_features(
     }
     extend_by_bars(&mut rows, end - from, period);
     let grid = retracked.zip(period).and_then(|(r, p)| {
-        BeatGrid::fit(&r.beats, p, GRID_BEATS).map(|grid| (grid, r.until.max(from)..end))
+        BeatGrid::fit(&r.beats, p, GRID_BEATS).map(|grid| (grid, r.until.clamp(from, end)..end))
     });
     if let Some((grid, ahead)) = grid {
         for row in &mut rows[ahead.start - from..] {
@@ -200,6 +200,10 @@ mod tests {
         for (a, w) in ahead.iter().zip(&want) {
             assert!(a.abs_diff(*w) <= 1, "{ahead:?} against {want:?}");
         }
+        // A window that ends before the re-tracked range does (delay mode) is all heard.
+        let early = window_features(heard, 0, 150, Some(&retracked));
+        let beats: Vec<usize> = (0..150).filter(|&t| early[t][BEAT.start] > 0.5).collect();
+        assert_eq!(beats, retracked.beats[..beats.len()]);
     }
 
     #[test]

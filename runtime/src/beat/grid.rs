@@ -1,11 +1,11 @@
 //! A beat grid through the latest tracked beats, to say where the coming beats fall.
 //!
-//! Tracked beats sit on whole frames, so one bar of them copied ahead carries that bar's
-//! rounding and any error of the tempo it was tracked at into every beat it predicts. A
-//! line fitted through the latest run of evenly spaced beats has a fractional period and
-//! phase. DANCE_W_5 was re-tracked at 11.00 frames a beat (a whole lag of the tempogram)
-//! against its beats' 10.72: copied bars put the beats four frames late by the end of a
-//! window (`examples/aimed_beats`).
+//! A bar of tracked beats copied ahead is put four tempo periods on: a period off by a share
+//! of a frame moves each copied bar by four times that, and a bar whose beats moved is copied
+//! with a beat doubled or missed. A line fitted through the latest run of evenly spaced
+//! beats has their own fractional period. DANCE_W_5 was re-tracked at 11.00 frames a beat (a
+//! whole lag of the tempogram) against its beats' 10.72: copied bars put the beats four
+//! frames late by the end of a window (`examples/aimed_beats`).
 
 /// Beats in a line: beat `i` at `phase + i · period` frames.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -11,10 +11,10 @@
 //! beat (precision), and the share of offline beats with an aimed beat within 3 frames
 //! (recall), and the score BAS would give a motion whose beats fell on the aimed ones: each
 //! offline beat scores exp(−d² / 2σ²), d the frames to the nearest aimed beat, σ = 3
-//! ([`pamd::eval::bas::SCORE_SIGMA_FRAMES`]). The last row pools every song.
+//! ([`pamd::eval::bas::beat_align_score`]). The last row pools every song.
 
 use anyhow::Context;
-use pamd::eval::bas::SCORE_SIGMA_FRAMES;
+use pamd::eval::bas::beat_align_score;
 use pamd::features::{BEAT, Extractor, FeatureRow};
 use pamd::live::generator::{GenerateError, WindowGenerator};
 use pamd::live::hop_maker::HopMaker;
@@ -76,17 +76,7 @@ impl Agreement {
             on_beat: aimed.iter().filter(|&&b| near(b, &offline)).count(),
             offline: offline.len(),
             found: offline.iter().filter(|&&o| near(o, &aimed)).count(),
-            score: offline
-                .iter()
-                .map(|&o| {
-                    let d = aimed
-                        .iter()
-                        .map(|&b| b.abs_diff(o))
-                        .min()
-                        .unwrap_or(usize::MAX);
-                    (-0.5 * (d as f64 / SCORE_SIGMA_FRAMES).powi(2)).exp()
-                })
-                .sum(),
+            score: beat_align_score(&offline, &aimed) * offline.len() as f64,
         }
     }
 

@@ -5,7 +5,10 @@
 //! with a beat doubled or missed. A line fitted through the latest run of evenly spaced
 //! beats has their own fractional period. DANCE_W_5 was re-tracked at 11.00 frames a beat (a
 //! whole lag of the tempogram) against its beats' 10.72: copied bars put the beats four
-//! frames late by the end of a window (`examples/aimed_beats`).
+//! frames late by the end of a window (`examples/aimed_beats`). Where the beats' phase moved
+//! over a few short intervals (DANCE_C_2 at 10 s: 12, 13, 13, 13 frames against 14.3), a line
+//! through both sides put the beats ahead 3 to 4 frames early until the move left the fit; it is grown
+//! back from the latest beats only while the earlier ones stay on it.
 
 /// Beats in a line: beat `i` at `phase + i · period` frames.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -27,10 +30,16 @@ const EVEN_SPACING: f64 = 0.25;
 /// period is used with the fitted phase.
 const PERIOD_TOLERANCE: f64 = 0.1;
 
+/// An earlier beat this far from the line through the later ones (a share of the period)
+/// is not in line with them: the phase moved there.
+const IN_LINE: f64 = 0.15;
+
 impl BeatGrid {
     /// The grid through the last `most` of `beats` (ascending frames) that are evenly spaced
-    /// at about `period` frames, by least squares; `None` with fewer than
-    /// [`MIN_GRID_BEATS`] or a period that is not a positive number.
+    /// at about `period` frames and in line, by least squares; `None` with fewer than
+    /// [`MIN_GRID_BEATS`] or a period that is not a positive number. The line is grown back
+    /// from the last [`MIN_GRID_BEATS`] beats while each earlier beat falls within
+    /// [`IN_LINE`] of it, so a phase that moved over a few short intervals is not averaged in.
     pub fn fit(beats: &[usize], period: f64, most: usize) -> Option<Self> {
         if !(period.is_finite() && period >= 1.0) {
             return None;
@@ -46,9 +55,25 @@ impl BeatGrid {
         if run < MIN_GRID_BEATS {
             return None;
         }
-        let fitted = &beats[beats.len() - run..];
-        // Least squares of frame on index, indices centred on the run's middle.
-        let n = run as f64;
+        let tolerance = IN_LINE * period;
+        let mut n = MIN_GRID_BEATS;
+        let mut grid = Self::line(&beats[beats.len() - n..], period);
+        while n < run {
+            let earlier = beats[beats.len() - n - 1] as f64;
+            if (earlier - (grid.phase - n as f64 * grid.period)).abs() > tolerance {
+                break;
+            }
+            n += 1;
+            grid = Self::line(&beats[beats.len() - n..], period);
+        }
+        Some(grid)
+    }
+
+    /// The least-squares line through `fitted` (at least two beats), with `period`'s in
+    /// place of a fitted period more than [`PERIOD_TOLERANCE`] from it.
+    fn line(fitted: &[usize], period: f64) -> Self {
+        // Frame on index, indices centred on the run's middle.
+        let n = fitted.len() as f64;
         let mid = (n - 1.0) / 2.0;
         let mean = fitted.iter().map(|&b| b as f64).sum::<f64>() / n;
         let (sxy, sxx) = fitted
@@ -64,10 +89,10 @@ impl BeatGrid {
         } else {
             period
         };
-        Some(Self {
+        Self {
             phase: mean + mid * period,
             period,
-        })
+        }
     }
 
     /// The grid's beats in `frames`, rounded to whole frames, after the last one fitted.
@@ -116,6 +141,27 @@ mod tests {
         assert_eq!(grid.beats_in(240..300).collect::<Vec<_>>(), [250, 270, 290]);
         // Three beats after the gap are too few.
         assert_eq!(BeatGrid::fit(&beats[..9], 20.0, 32), None);
+    }
+
+    #[test]
+    fn a_phase_moved_over_short_intervals_is_not_averaged_in() {
+        // Every 15 frames, then three intervals of 12 (all within the even spacing), then
+        // every 15 again: the beats ahead continue the latest beats, not a line through both.
+        let mut beats: Vec<usize> = (0..12).map(|i| 15 * i).collect();
+        for _ in 0..3 {
+            beats.push(beats.last().unwrap() + 12);
+        }
+        for _ in 0..5 {
+            beats.push(beats.last().unwrap() + 15);
+        }
+        let last = *beats.last().unwrap();
+        let grid = BeatGrid::fit(&beats, 15.0, 24).unwrap();
+        let ahead: Vec<usize> = grid.beats_in(last + 1..last + 61).collect();
+        assert_eq!(
+            ahead,
+            [last + 15, last + 30, last + 45, last + 60],
+            "{grid:?}"
+        );
     }
 
     #[test]

@@ -7,8 +7,8 @@
 //! whole lag of the tempogram) against its beats' 10.72: copied bars put the beats four
 //! frames late by the end of a window (`examples/aimed_beats`). Where the beats' phase moved
 //! over a few short intervals (DANCE_C_2 at 10 s: 12, 13, 13, 13 frames against 14.3), a line
-//! through both sides put the beats ahead 3 to 4 frames early until the move left the fit; it is grown
-//! back from the latest beats only while the earlier ones stay on it.
+//! through both sides put the beats ahead 3 to 4 frames early until the move left the fit.
+//! The line is grown back from the latest beats only while the earlier ones stay on it.
 
 /// Beats in a line: beat `i` at `phase + i · period` frames.
 #[derive(Debug, Clone, Copy, PartialEq)]

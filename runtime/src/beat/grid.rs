@@ -72,7 +72,7 @@ impl BeatGrid {
     /// The least-squares line through `fitted` (at least two beats), with `period`'s in
     /// place of a fitted period more than [`PERIOD_TOLERANCE`] from it.
     fn line(fitted: &[usize], period: f64) -> Self {
-        // Frame on index, indices centred on the run's middle.
+        // Frame on index, indices centred on the fitted beats' middle.
         let n = fitted.len() as f64;
         let mid = (n - 1.0) / 2.0;
         let mean = fitted.iter().map(|&b| b as f64).sum::<f64>() / n;

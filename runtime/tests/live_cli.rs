@@ -55,6 +55,7 @@ fn live_mode_dances_a_file_played_as_live() {
     };
     write_wav(&song, groove.rate_hz, 1, WavFormat::Pcm16, &groove.render()).unwrap();
     let rec = dir.join("live.npz");
+    let started = std::time::Instant::now();
     let out = Command::new(PAMD)
         .args(["live", "--robot", "op3", "--sim", "--input"])
         .arg(&song)
@@ -62,9 +63,17 @@ fn live_mode_dances_a_file_played_as_live() {
         .arg(&rec)
         .output()
         .unwrap();
+    let ran_s = started.elapsed().as_secs_f64();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert!(err.contains("danced") && err.contains("tempo"), "{err}");
+    // Written to a pipe, the status line is a new line every 5 s, not every half second.
+    let status_lines = err.lines().filter(|l| l.contains("| jitter")).count();
+    let most = (ran_s / 5.0).floor() as usize;
+    assert!(
+        (1..=most).contains(&status_lines),
+        "{status_lines} status lines in {ran_s:.1} s:\n{err}"
+    );
     let r = pamd::motion::io::npz::read(&rec).unwrap();
     let phase = r.get("phase").unwrap().to_f32();
     assert!(

@@ -1,5 +1,6 @@
 //! The live status line: tempo, beats, latency, generation headroom and loop jitter, read
-//! from the threads' lock-free counters twice a second and written to stderr.
+//! from the threads' lock-free counters and written to stderr: twice a second to a terminal,
+//! every 5 s to a log.
 
 use super::pipeline::{LiveMode, LiveStats};
 use crate::playback::LoopProgress;
@@ -76,7 +77,14 @@ pub fn sync_summary(stats: &LiveStats) -> Option<String> {
     })
 }
 
-/// Print the status line every half second until `stop` is set.
+/// The status line's period on a terminal, where it is rewritten in place.
+const TERMINAL_EVERY: Duration = Duration::from_millis(500);
+
+/// To a log or a pipe, where each status is a new line, one every 10 periods: 5 s.
+const LOG_EVERY_TICKS: u32 = 10;
+
+/// Print the status line until `stop` is set: every [`TERMINAL_EVERY`] to a terminal, every
+/// [`LOG_EVERY_TICKS`] of them to a log.
 pub fn spawn(
     stats: Arc<LiveStats>,
     progress: Arc<LoopProgress>,
@@ -88,8 +96,14 @@ pub fn spawn(
         .name("pamd-live-status".into())
         .spawn(move || {
             let tty = std::io::stderr().is_terminal();
+            let every = if tty { 1 } else { LOG_EVERY_TICKS };
+            let mut tick = 0u32;
             while !stop.load(Ordering::Relaxed) {
-                std::thread::sleep(Duration::from_millis(500));
+                std::thread::sleep(TERMINAL_EVERY);
+                tick += 1;
+                if tick % every != 0 {
+                    continue;
+                }
                 let text = line(&stats, &progress, mode, delay_s);
                 let mut err = std::io::stderr().lock();
                 let _ = if tty {

@@ -11,11 +11,15 @@
 //! beat (precision), and the share of offline beats with an aimed beat within 3 frames
 //! (recall), and the score BAS would give a motion whose beats fell on the aimed ones: each
 //! offline beat scores exp(−d² / 2σ²), d the frames to the nearest aimed beat, σ = 3
-//! ([`pamd::eval::bas::beat_align_score`]). The last row pools every song.
+//! ([`pamd::eval::bas::beat_align_score`]). The last rows pool every song, and apart the
+//! songs whose offline tempo is a near tie: its rival ([`rival_tempo`]) short by less than
+//! 0.06 (the last column). There the offline beats follow one of two tempi that score
+//! alike, and which one can turn on the excerpt's last seconds.
 
 use anyhow::Context;
 use pamd::eval::bas::beat_align_score;
-use pamd::features::{BEAT, Extractor, FeatureRow};
+use pamd::features::tempo::{mean_tempogram, rival_tempo};
+use pamd::features::{BEAT, Extractor, FRAME_RATE, FeatureRow, ONSET, TEMPO_WINDOW_FRAMES};
 use pamd::live::generator::{GenerateError, WindowGenerator};
 use pamd::live::hop_maker::HopMaker;
 use pamd::live::replay::replay;
@@ -30,6 +34,17 @@ mod common;
 const SETTLED_FRAME: usize = 150;
 /// An aimed beat this close to an offline one, frames, is on it.
 const ON_BEAT_FRAMES: usize = 3;
+
+/// An offline tempo whose rival is short of it by less than this is a near tie.
+const NEAR_TIE: f64 = 0.06;
+
+/// Songs pooled for a total row: each mode's counts, the offline beats, the songs.
+#[derive(Debug, Default, Clone, Copy)]
+struct Pool {
+    modes: [Agreement; 2],
+    offline: usize,
+    songs: usize,
+}
 
 /// A window generator that keeps the inpainted frames and stands still after them.
 struct Still;
@@ -119,17 +134,23 @@ fn main() -> anyhow::Result<()> {
     let robot = pamd::robot::load("op3")?;
     let modes = [LiveMode::Lookahead, LiveMode::Delay];
     println!(
-        "| song | offline beats | lookahead aimed | on beat | recall | score | delay aimed | on beat | recall | score |"
+        "| song | offline beats | lookahead aimed | on beat | recall | score | delay aimed | on beat | recall | score | offline tempo's rival (short by) |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
-    let mut all = [Agreement::default(); 2];
-    let mut offline_all = 0;
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    // Every song, then the clear tempi and the near ties: per mode, and offline beats.
+    let mut pooled = [Pool::default(); 3];
     for path in &songs {
         let samples = common::load_excerpt(path, seconds)?;
-        let offline = Extractor::new()
+        let features = Extractor::new()
             .offline(&samples)
-            .with_context(|| format!("features of {}", path.display()))?
-            .events(BEAT.start);
+            .with_context(|| format!("features of {}", path.display()))?;
+        let offline = features.events(BEAT.start);
+        let rival = rival_tempo(
+            &mean_tempogram(&features.column(ONSET.start), TEMPO_WINDOW_FRAMES),
+            FRAME_RATE,
+        );
+        let near_tie = rival.is_some_and(|r| r.short_by < NEAR_TIE);
+        let pools = [0, if near_tie { 2 } else { 1 }];
         let name = path
             .file_stem()
             .map_or(String::new(), |n| n.to_string_lossy().into());
@@ -146,17 +167,27 @@ fn main() -> anyhow::Result<()> {
             let a = Agreement::of(&live.aimed, &offline);
             if m == 0 {
                 row += &format!(" {} |", a.offline);
-                offline_all += a.offline;
+                for p in pools {
+                    pooled[p].offline += a.offline;
+                    pooled[p].songs += 1;
+                }
             }
             row += &format!(" {} |", a.cells());
-            all[m].add(a);
+            for p in pools {
+                pooled[p].modes[m].add(a);
+            }
         }
-        println!("{row}");
+        let rival = rival.map_or("-".into(), |r| format!("{:.1} ({:.3})", r.bpm, r.short_by));
+        println!("{row} {rival} |");
     }
-    println!(
-        "| all | {offline_all} | {} | {} |",
-        all[0].cells(),
-        all[1].cells()
-    );
+    for (pool, name) in pooled.iter().zip(["all", "clear tempo", "near tie"]) {
+        println!(
+            "| {name} ({} songs) | {} | {} | {} | |",
+            pool.songs,
+            pool.offline,
+            pool.modes[0].cells(),
+            pool.modes[1].cells()
+        );
+    }
     Ok(())
 }

@@ -16,14 +16,17 @@
 //! A second table gives the offline track's tempo ([`edge_tempo`]) of the whole excerpt
 //! beside its tempo of the streamed envelope heard by 10, 20, 30 and 40 s: what re-tracking
 //! could take the tempo from then. Where the two differ, the offline beats come from music
-//! not yet heard, and no causal tracker can follow them.
+//! not yet heard, and no causal tracker can follow them. Its last column is the excerpt's
+//! closest rival tempo ([`rival_tempo`]) and how far its score falls short of the chosen
+//! one's: a few hundredths is a near tie, which a few more seconds of music can turn.
 
 use pamd::audio::load_mono;
 use pamd::beat::retrack::{RetrackTempo, retrack};
 use pamd::beat::{Bpm, Octave, TrackerConfig};
+use pamd::features::tempo::{mean_tempogram, rival_tempo};
 use pamd::features::{
     BEAT, Extractor, FRAME_RATE, FeatureRow, HOP, ONSET, SAMPLE_RATE, StreamingExtractor,
-    edge_tempo, events,
+    TEMPO_WINDOW_FRAMES, edge_tempo, edge_tempo_of, events,
 };
 use pamd::live::hop_maker::HopSchedule;
 
@@ -170,11 +173,14 @@ fn main() -> anyhow::Result<()> {
                 None => "-".into(),
             }
         });
+        let excerpt = mean_tempogram(&offline_features.column(ONSET.start), TEMPO_WINDOW_FRAMES);
         tempi.push(format!(
-            "| {name} | {:.1} | {} | {:.1} |",
-            edge_tempo(&offline_features.column(ONSET.start)),
+            "| {name} | {:.1} | {} | {:.1} | {} |",
+            edge_tempo_of(&excerpt),
             heard_by.join(" | "),
-            edge_tempo(&envelope)
+            edge_tempo(&envelope),
+            rival_tempo(&excerpt, FRAME_RATE)
+                .map_or("-".into(), |r| format!("{:.1} (−{:.3})", r.bpm, r.short_by))
         ));
     }
     let heads: Vec<String> = HEARD_BY_S
@@ -182,10 +188,10 @@ fn main() -> anyhow::Result<()> {
         .map(|s| format!("heard by {s} s"))
         .collect();
     println!(
-        "\nOffline tempo (BPM), of the excerpt and of the music heard so far:\n\n| song | excerpt | {} | all heard |",
+        "\nOffline tempo (BPM), of the excerpt and of the music heard so far:\n\n| song | excerpt | {} | all heard | excerpt's rival (score short) |",
         heads.join(" | ")
     );
-    println!("|---|---|{}---|", "---|".repeat(HEARD_BY_S.len()));
+    println!("|---|---|{}---|---|", "---|".repeat(HEARD_BY_S.len()));
     for row in &tempi {
         println!("{row}");
     }

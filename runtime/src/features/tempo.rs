@@ -182,6 +182,44 @@ pub fn tempo_from_tempogram(tg: &[f64], frame_rate: f64, start_bpm: f64) -> f64 
     best.1
 }
 
+/// The closest rival of the tempo [`crate::features::edge_tempo_of`] chooses from a mean
+/// tempogram: another tempo and how far its score falls short of the chosen one's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RivalTempo {
+    /// BPM.
+    pub bpm: f64,
+    /// The chosen tempo's [`tempo_score`] less this one's, under the prior of EDGE's second
+    /// pass: a few hundredths is a near tie, which a few more seconds of music can turn.
+    pub short_by: f64,
+}
+
+/// A tempo this far from the chosen one (a share of it) is a rival, not the same tempo.
+pub const RIVAL_APART: f64 = 0.1;
+
+/// The best-scoring lag of `tg` at a tempo at least [`RIVAL_APART`] from EDGE's choice (two
+/// passes of [`tempo_from_tempogram`], the second under a prior at the first's tempo);
+/// `None` for a tempogram with no periodicity at all (silence) or no lag that far.
+pub fn rival_tempo(tg: &[f64], frame_rate: f64) -> Option<RivalTempo> {
+    if !tg.iter().skip(1).any(|&v| v > 0.0) {
+        return None;
+    }
+    let prior = tempo_from_tempogram(tg, frame_rate, 120.0);
+    let chosen = tempo_from_tempogram(tg, frame_rate, prior);
+    if chosen <= 0.0 {
+        return None;
+    }
+    let bpm_of = |lag: usize| 60.0 * frame_rate / lag as f64;
+    let score = |lag: usize| tempo_score(tg[lag], bpm_of(lag), prior);
+    let chosen_score = score((60.0 * frame_rate / chosen).round() as usize);
+    (1..tg.len())
+        .filter(|&lag| bpm_of(lag) < 320.0 && (bpm_of(lag) / chosen - 1.0).abs() >= RIVAL_APART)
+        .max_by(|&a, &b| score(a).total_cmp(&score(b)))
+        .map(|lag| RivalTempo {
+            bpm: bpm_of(lag),
+            short_by: chosen_score - score(lag),
+        })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -239,5 +277,28 @@ mod tests {
             let tg = mean_tempogram(&env, 240);
             assert!((tempo_from_tempogram(&tg, 30.0, 120.0) - bpm).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn a_clear_pulse_has_no_close_rival_and_noise_has_one() {
+        // A pulse every 15 frames (120 BPM) over a floor, against a floor of noise alone.
+        let mut state = 12345u32;
+        let mut noise = || {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (state >> 8) as f32 / (1u32 << 24) as f32
+        };
+        let floor: Vec<f32> = (0..1200).map(|_| 0.2 * noise()).collect();
+        let pulse: Vec<f32> = floor
+            .iter()
+            .enumerate()
+            .map(|(i, &f)| if i % 15 == 0 { 1.0 + f } else { f })
+            .collect();
+        let clear = rival_tempo(&mean_tempogram(&pulse, 240), 30.0).unwrap();
+        let none = rival_tempo(&mean_tempogram(&floor, 240), 30.0).unwrap();
+        assert!((clear.bpm / 120.0 - 1.0).abs() >= RIVAL_APART, "{clear:?}");
+        assert!(clear.short_by > 0.3, "{clear:?}");
+        assert!(none.short_by < 0.05, "{none:?}");
+        assert_eq!(rival_tempo(&[0.0; 240], 30.0), None);
+        assert_eq!(rival_tempo(&[1.0; 3], 30.0), None, "no lag under 320 BPM");
     }
 }

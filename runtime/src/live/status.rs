@@ -101,7 +101,7 @@ pub fn spawn(
             while !stop.load(Ordering::Relaxed) {
                 std::thread::sleep(TERMINAL_EVERY);
                 tick += 1;
-                if tick % every != 0 {
+                if !tick.is_multiple_of(every) {
                     continue;
                 }
                 let text = line(&stats, &progress, mode, delay_s);

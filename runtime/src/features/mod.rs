@@ -161,7 +161,7 @@ pub fn edge_tempo(env: &[f32]) -> f64 {
 
 /// [`edge_tempo`] from the mean tempogram `tg` of an envelope at [`FRAME_RATE`].
 pub fn edge_tempo_of(tg: &[f64]) -> f64 {
-    let start = tempo::tempo_from_tempogram(tg, FRAME_RATE, 120.0);
+    let start = tempo::tempo_from_tempogram(tg, FRAME_RATE, tempo::START_BPM);
     tempo::tempo_from_tempogram(tg, FRAME_RATE, start)
 }
 

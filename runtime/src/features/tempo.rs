@@ -166,20 +166,35 @@ pub fn tempo_score(v: f64, bpm: f64, start_bpm: f64) -> f64 {
     (1e6 * v).ln_1p() - 0.5 * (bpm.log2() - start_bpm.log2()).powi(2)
 }
 
-/// The tempo (BPM) at the best lag of a mean tempogram, for frames at `frame_rate` Hz.
-pub fn tempo_from_tempogram(tg: &[f64], frame_rate: f64, start_bpm: f64) -> f64 {
-    let mut best = (f64::NEG_INFINITY, 0.0);
-    for (lag, &v) in tg.iter().enumerate().skip(1) {
-        let bpm = 60.0 * frame_rate / lag as f64;
-        if bpm >= 320.0 {
-            continue;
-        }
-        let score = tempo_score(v, bpm, start_bpm);
+/// librosa's `start_bpm`: where the first pass of EDGE's tempo choice centres its prior.
+pub const START_BPM: f64 = 120.0;
+
+/// Tempi at or above this are not weighed (librosa's `max_tempo`).
+const MAX_BPM: f64 = 320.0;
+
+/// The lags of a mean tempogram that a tempo is chosen from, with their tempo (BPM).
+fn candidate_lags(tg: &[f64], frame_rate: f64) -> impl Iterator<Item = (usize, f64)> {
+    (1..tg.len())
+        .map(move |lag| (lag, 60.0 * frame_rate / lag as f64))
+        .filter(|&(_, bpm)| bpm < MAX_BPM)
+}
+
+/// The best-scoring lag of `tg` and its tempo under a prior at `start_bpm`; the shortest
+/// lag among equals.
+fn best_lag(tg: &[f64], frame_rate: f64, start_bpm: f64) -> Option<(usize, f64)> {
+    let mut best = (f64::NEG_INFINITY, None);
+    for (lag, bpm) in candidate_lags(tg, frame_rate) {
+        let score = tempo_score(tg[lag], bpm, start_bpm);
         if score > best.0 {
-            best = (score, bpm);
+            best = (score, Some((lag, bpm)));
         }
     }
     best.1
+}
+
+/// The tempo (BPM) at the best lag of a mean tempogram, for frames at `frame_rate` Hz.
+pub fn tempo_from_tempogram(tg: &[f64], frame_rate: f64, start_bpm: f64) -> f64 {
+    best_lag(tg, frame_rate, start_bpm).map_or(0.0, |(_, bpm)| bpm)
 }
 
 /// The closest rival of the tempo [`crate::features::edge_tempo_of`] chooses from a mean
@@ -203,20 +218,16 @@ pub fn rival_tempo(tg: &[f64], frame_rate: f64) -> Option<RivalTempo> {
     if !tg.iter().skip(1).any(|&v| v > 0.0) {
         return None;
     }
-    let prior = tempo_from_tempogram(tg, frame_rate, 120.0);
-    let chosen = tempo_from_tempogram(tg, frame_rate, prior);
-    if chosen <= 0.0 {
-        return None;
-    }
-    let bpm_of = |lag: usize| 60.0 * frame_rate / lag as f64;
-    let score = |lag: usize| tempo_score(tg[lag], bpm_of(lag), prior);
-    let chosen_score = score((60.0 * frame_rate / chosen).round() as usize);
-    (1..tg.len())
-        .filter(|&lag| bpm_of(lag) < 320.0 && (bpm_of(lag) / chosen - 1.0).abs() >= RIVAL_APART)
-        .max_by(|&a, &b| score(a).total_cmp(&score(b)))
-        .map(|lag| RivalTempo {
-            bpm: bpm_of(lag),
-            short_by: chosen_score - score(lag),
+    let prior = tempo_from_tempogram(tg, frame_rate, START_BPM);
+    let (chosen_lag, chosen) = best_lag(tg, frame_rate, prior)?;
+    let score = |lag: usize, bpm: f64| tempo_score(tg[lag], bpm, prior);
+    let chosen_score = score(chosen_lag, chosen);
+    candidate_lags(tg, frame_rate)
+        .filter(|&(_, bpm)| (bpm / chosen - 1.0).abs() >= RIVAL_APART)
+        .max_by(|&(a, a_bpm), &(b, b_bpm)| score(a, a_bpm).total_cmp(&score(b, b_bpm)))
+        .map(|(lag, bpm)| RivalTempo {
+            bpm,
+            short_by: chosen_score - score(lag, bpm),
         })
 }
 

@@ -4,7 +4,7 @@
 
 mod common;
 
-use pamd::bus::Ticks;
+use pamd::bus::{Reading, Ticks};
 use pamd::motion::io::npz::{Member, write};
 use pamd::playback::Recording;
 use pamd::playback::player::Phase;
@@ -145,16 +145,19 @@ fn a_recording_shows_its_violations_and_tracking_error() {
             rest[0].position
         };
         // Arms read back 23 ticks (2.02° on a 4096-tick servo) off their goal.
-        let present: Vec<Ticks> = goals
+        let present: Vec<Reading> = goals
             .iter()
             .enumerate()
-            .map(|(j, g)| Ticks(g.position.0 + if arm(j) { 23 } else { 0 }))
+            .map(|(j, g)| Reading::Position {
+                ticks: Ticks(g.position.0 + if arm(j) { 23 } else { 0 }),
+                error: None,
+            })
             .collect();
         rec.push(
             Duration::from_millis(10 * i),
             Phase::Dance,
             &goals,
-            Some(&present),
+            &present,
         );
     }
     let path = dir.join("rec.npz");

@@ -105,8 +105,14 @@ impl Drop for Served {
 }
 
 fn sim_bus(robot: &str) -> Served {
+    sim_bus_with(robot, &[])
+}
+
+/// `pamd sim-bus` for `robot` with fault options.
+fn sim_bus_with(robot: &str, faults: &[&str]) -> Served {
     let mut child = Command::new(PAMD)
         .args(["sim-bus", "--pty", "--robot", robot])
+        .args(faults)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
@@ -197,7 +203,64 @@ fn a_bus_that_dies_is_a_fault_not_a_hang() {
     let _ = served.0.kill();
     let (ok, _, err) = player.join().unwrap();
     assert!(!ok);
-    assert!(err.contains("bus fault"), "{err}");
+    // Writes into a pty nobody reads may still succeed; the silence is found either way.
+    assert!(
+        err.contains("the bus took no goals") || err.contains("the bus lost"),
+        "{err}"
+    );
+    assert!(err.contains("turned torque off"), "{err}");
+}
+
+#[test]
+fn a_lossy_bus_keeps_the_dance_on_time() {
+    // Before: 5 % lost replies made a 4 s dance take over four times as long, exit 0.
+    let dance = dance_file();
+    let served = sim_bus_with("op3", &["--drop-rate", "0.05"]);
+    let rec = temp("lossy.npz");
+    let (ok, out, err) = run(&[
+        "play",
+        dance.to_str().unwrap(),
+        "--robot",
+        "op3",
+        "--port",
+        &served.1,
+        "--record",
+        rec.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("replies lost"), "{out}");
+    let r = recording(&rec);
+    let t = r.get("t").unwrap().to_f32();
+    let phase = r.get("phase").unwrap().to_f32();
+    let first = phase.iter().position(|&p| p == 1.0).unwrap();
+    let last = phase.iter().rposition(|&p| p == 1.0).unwrap();
+    let span = t[last] - t[first];
+    // The file is 119 frames at 30 fps.
+    assert!(
+        (span - 119.0 / 30.0).abs() < 0.5,
+        "the dance took {span:.2} s"
+    );
+}
+
+#[test]
+fn an_overloaded_servo_stops_the_dance_and_is_named() {
+    // Before: the servo sat at torque off, its goals climbed away, exit 0.
+    let dance = dance_file();
+    let served = sim_bus_with("op3", &["--overload", "5"]);
+    let (ok, out, err) = run(&[
+        "play",
+        dance.to_str().unwrap(),
+        "--robot",
+        "op3",
+        "--port",
+        &served.1,
+    ]);
+    assert!(!ok, "{out}");
+    assert!(
+        err.contains("servo 5 (r_el) reported a hardware error: overload error"),
+        "{err}"
+    );
+    assert!(err.contains("turned torque off"), "{err}");
 }
 
 #[test]

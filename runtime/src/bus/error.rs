@@ -32,6 +32,26 @@ impl ServoError {
         matches!(self, ServoError::Dxl2(e) if e.alert() && e.kind().is_none())
     }
 
+    /// True if the bits report the servo's hardware (voltage, temperature, load, current,
+    /// encoder), not a refused instruction: a fault the servo may shut itself down for.
+    pub fn is_hardware(&self) -> bool {
+        use bridge::feetech::status_bits as feetech;
+        match self {
+            ServoError::Dxl2(e) => e.alert(),
+            ServoError::Dxl1(b) => {
+                b.0 & (StatusBits::INPUT_VOLTAGE | StatusBits::OVERHEATING | StatusBits::OVERLOAD)
+                    != 0
+            }
+            ServoError::Feetech(b) => {
+                b.0 & (feetech::VOLTAGE
+                    | feetech::OVERHEAT
+                    | feetech::OVERCURRENT
+                    | feetech::OVERLOAD)
+                    != 0
+            }
+        }
+    }
+
     /// The raw error byte.
     pub fn byte(&self) -> u8 {
         match self {

@@ -52,6 +52,42 @@ pub struct Goal {
     pub position: Ticks,
 }
 
+/// What one servo answered to a real-time position read ([`ServoBus::read_each`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Reading {
+    /// Its present position, with the status packet's error bits when any were set.
+    Position {
+        /// The present position.
+        ticks: Ticks,
+        /// Error bits of the reply (a Protocol 2.0 hardware alert, an overload bit).
+        error: Option<ServoError>,
+    },
+    /// It answered with error bits and no position.
+    Refused(ServoError),
+    /// No reply, or a damaged one, in the time allowed.
+    #[default]
+    Missing,
+}
+
+impl Reading {
+    /// The position, if the servo gave one.
+    pub fn ticks(&self) -> Option<Ticks> {
+        match self {
+            Reading::Position { ticks, .. } => Some(*ticks),
+            _ => None,
+        }
+    }
+
+    /// The error bits the servo reported, if any.
+    pub fn error(&self) -> Option<ServoError> {
+        match self {
+            Reading::Position { error, .. } => *error,
+            Reading::Refused(e) => Some(*e),
+            Reading::Missing => None,
+        }
+    }
+}
+
 /// A servo bus: find servos, read and write their registers, and the real-time pair
 /// "send every goal in one packet, read every position back".
 pub trait ServoBus {
@@ -88,6 +124,11 @@ pub trait ServoBus {
 
     /// Read the present position of each servo in `ids` into `out` (same length).
     fn read_positions(&mut self, ids: &[ServoId], out: &mut [Ticks]) -> Result<(), BusError>;
+
+    /// Read each servo's present position once, without retrying: what each one answered,
+    /// so one lost reply or one servo's error bits do not hide the others. Fails only where
+    /// the bus itself does (the transport, a request that cannot be encoded).
+    fn read_each(&mut self, ids: &[ServoId], out: &mut [Reading]) -> Result<(), BusError>;
 
     /// Switch torque on or off for each servo in `ids`.
     fn set_torque(&mut self, ids: &[ServoId], on: bool) -> Result<(), BusError>;

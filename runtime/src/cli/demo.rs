@@ -132,7 +132,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         bail!("live mode stopped: {why}");
     }
     if report.ended != EndReason::Finished {
-        bail!("the demo ended early: {:?}", report.ended);
+        bail!("the demo ended early: {}", report.ended);
     }
 
     // Score: tempo, beat alignment of what the robot did and of the generated dance, limits.

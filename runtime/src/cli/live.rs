@@ -310,14 +310,13 @@ pub fn run_with(
             .with_context(|| format!("writing {}", path.display()))?;
         eprintln!("recorded {} ticks to {}", rec.len(), path.display());
     }
-    match (report.ended, failure) {
-        (EndReason::Finished, None) => Ok(()),
+    if let Some(line) = super::output::bus_summary(&report) {
+        eprintln!("bus: {line}");
+    }
+    match (&report.ended, failure) {
         (EndReason::Finished, Some(why)) => {
             bail!("live input or generation stopped: {why}; eased to rest and turned torque off")
         }
-        (EndReason::Stopped, _) => bail!("stopped by signal; eased to rest and turned torque off"),
-        (EndReason::BusFault(why), _) => {
-            bail!("bus fault: {why}; eased to rest as far as the bus allowed and turned torque off")
-        }
+        (ended, _) => super::output::ending(ended),
     }
 }

@@ -6,7 +6,8 @@ use crate::bus::serial::SerialTransport;
 use crate::bus::sim::SimTransport;
 use crate::playback::realtime::{LOOP_PRIORITY, RealTime};
 use crate::playback::{
-    Hooks, PlayConfig, PlayReport, Player, SimWallClock, Targets, VirtualClock, WallClock,
+    EndReason, Fault, Hooks, PlayConfig, PlayReport, Player, SimWallClock, Targets, VirtualClock,
+    WallClock,
 };
 use crate::robot::Robot;
 use anyhow::Context;
@@ -101,5 +102,30 @@ pub fn run_player(
             let _rt = realtime(config);
             player.run(&mut bus, &mut WallClock::start(), targets, config, hooks)?
         }
+    })
+}
+
+/// The command's result from how the loop ended: an error (so a non-zero exit) for a
+/// stop or a fault, saying what was done about it.
+pub fn ending(ended: &EndReason) -> anyhow::Result<()> {
+    match ended {
+        EndReason::Finished => Ok(()),
+        EndReason::Stopped => {
+            anyhow::bail!("stopped by signal; eased to rest and turned torque off")
+        }
+        EndReason::Fault(fault @ Fault::Writes { .. }) => {
+            anyhow::bail!("{fault}; turned torque off as far as the bus allowed")
+        }
+        EndReason::Fault(fault) => anyhow::bail!("{fault}; eased to rest and turned torque off"),
+    }
+}
+
+/// A line on what a slow or lossy bus cost, `None` when it kept up.
+pub fn bus_summary(r: &PlayReport) -> Option<String> {
+    (r.missed_deadlines > 0 || r.lost_replies > 0 || r.slowest_read_every > 1).then(|| {
+        format!(
+            "{} deadlines skipped to keep time; {} of {} reads missed a servo ({} replies lost); read back every {} ticks at the slowest",
+            r.missed_deadlines, r.read_failures, r.reads, r.lost_replies, r.slowest_read_every
+        )
     })
 }

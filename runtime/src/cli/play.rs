@@ -1,11 +1,11 @@
 //! `pamd play`: replay a dance file on a robot, real or simulated.
 
-use super::output::{Output, run_player};
+use super::output::{Output, bus_summary, run_player};
 use crate::motion::io::{LoadOptions, load};
 use crate::motion::{Fps, resample};
 use crate::playback::Hooks;
 use crate::playback::music::Music;
-use crate::playback::{EndReason, PlayConfig, PlayReport, Player, Recording};
+use crate::playback::{PlayConfig, PlayReport, Player, Recording};
 use crate::retarget::{LegMode, Options, Retargeter, RobotTrajectory};
 use crate::robot::Robot;
 use anyhow::{Context, bail};
@@ -134,13 +134,7 @@ pub fn run(args: PlayArgs) -> anyhow::Result<()> {
             .with_context(|| format!("writing the recording {}", path.display()))?;
         eprintln!("recorded {} ticks to {}", rec.len(), path.display());
     }
-    match report.ended {
-        EndReason::Finished => Ok(()),
-        EndReason::Stopped => bail!("stopped by signal; eased to rest and turned torque off"),
-        EndReason::BusFault(why) => {
-            bail!("bus fault: {why}; eased to rest as far as the bus allowed and turned torque off")
-        }
-    }
+    super::output::ending(&report.ended)
 }
 
 /// Read a dance file, keeping only its first `seconds` when given (`--seconds`).
@@ -201,7 +195,13 @@ fn print_report(r: &PlayReport, rate: f64) {
         r.tracking_deg.mean, r.tracking_deg.p99, r.tracking_deg.max
     );
     println!(
-        "bus failures  {} writes, {} reads",
-        r.write_failures, r.read_failures
+        "bus failures  {} writes, {} of {} reads missed a servo ({} replies lost)",
+        r.write_failures, r.read_failures, r.reads, r.lost_replies
     );
+    if let Some(line) = bus_summary(r) {
+        println!("bus kept up?  no: {line}");
+    }
+    if let (Some(at), crate::playback::EndReason::Fault(fault)) = (r.fault_at_s, &r.ended) {
+        println!("fault         at {at:.2} s: {fault}");
+    }
 }

@@ -66,6 +66,9 @@ pub struct SimBusArgs {
     /// Fault: these ids report an overload.
     #[arg(long, value_parser = parse_id_list)]
     overload: Option<IdList>,
+    /// Fault: these ids are jammed (answer, but do not move).
+    #[arg(long, value_parser = parse_id_list)]
+    stuck: Option<IdList>,
     /// Seed of the fault generator.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -146,6 +149,7 @@ fn build(args: &SimBusArgs) -> anyhow::Result<(SimBus, String)> {
             delay: Duration::from_micros(args.delay_us),
             vanished: args.vanish.as_ref().is_some_and(|v| v.0.contains(&id)),
             overload: args.overload.as_ref().is_some_and(|v| v.0.contains(&id)),
+            stuck: args.stuck.as_ref().is_some_and(|v| v.0.contains(&id)),
             ..Faults::default()
         };
     }

@@ -43,8 +43,16 @@ pub fn line(stats: &LiveStats, progress: &LoopProgress, mode: LiveMode, delay_s:
             stats.synced_beats.load(Ordering::Relaxed)
         )
     };
+    let missed = progress.missed_deadlines.load(Ordering::Relaxed);
+    let lost = progress.lost_replies.load(Ordering::Relaxed);
+    let every = progress.read_every.load(Ordering::Relaxed);
+    let bus = if missed == 0 && lost == 0 && every <= 1 {
+        String::new()
+    } else {
+        format!(" | bus slow: skipped {missed} ticks, {lost} replies lost, reading every {every}")
+    };
     format!(
-        "{tempo} | beats {} (conf {conf:.2}) | {latency} | {headroom} | windows {} ({:.0} ms) | jitter {} µs (max {:.1} ms) | held {}{sync}{plausibility}",
+        "{tempo} | beats {} (conf {conf:.2}) | {latency} | {headroom} | windows {} ({:.0} ms) | jitter {} µs (max {:.1} ms) | held {}{sync}{plausibility}{bus}",
         stats.beats.load(Ordering::Relaxed),
         stats.windows.load(Ordering::Relaxed),
         stats.last_generation_us.load(Ordering::Relaxed) as f64 / 1000.0,

@@ -6,7 +6,7 @@
 //! (present is NaN where the read failed); `goal_rad` and `present_rad` (ticks, joints) in the
 //! joint frame; `ids` (joints,); `meta` UTF-8 JSON bytes: robot, joints, rate, source.
 
-use crate::bus::{Goal, Ticks};
+use crate::bus::{Goal, Reading, Ticks};
 use crate::eval::tracking::RobotRecording;
 use crate::motion::MotionError;
 use crate::robot::Robot;
@@ -70,21 +70,24 @@ impl Recording {
         self.dropped
     }
 
-    /// Add one tick.
-    pub fn push(&mut self, t: Duration, phase: Phase, goals: &[Goal], present: Option<&[Ticks]>) {
-        if self.t.len() >= self.capacity || goals.len() != self.joints {
+    /// Add one tick: the goals sent and what each servo read back (NaN where it gave no
+    /// position, or the tick read nothing).
+    pub fn push(&mut self, t: Duration, phase: Phase, goals: &[Goal], present: &[Reading]) {
+        if self.t.len() >= self.capacity
+            || goals.len() != self.joints
+            || present.len() != self.joints
+        {
             self.dropped += 1;
             return;
         }
         self.t.push(t.as_secs_f32());
         self.phase.push(f32::from(phase as u8));
         self.goal.extend(goals.iter().map(|g| g.position.0 as f32));
-        match present {
-            Some(p) => self.present.extend(p.iter().map(|p| p.0 as f32)),
-            None => self
-                .present
-                .extend(std::iter::repeat_n(f32::NAN, self.joints)),
-        }
+        self.present.extend(
+            present
+                .iter()
+                .map(|r| r.ticks().map_or(f32::NAN, |p| p.0 as f32)),
+        );
     }
 
     /// Goal ticks of row `i`.
@@ -202,15 +205,24 @@ mod tests {
                 })
                 .collect()
         };
-        let present: Vec<Ticks> = (0..robot.joints.len())
-            .map(|i| Ticks(2000 + i as i32))
+        let present: Vec<Reading> = (0..robot.joints.len())
+            .map(|i| Reading::Position {
+                ticks: Ticks(2000 + i as i32),
+                error: None,
+            })
             .collect();
-        rec.push(Duration::from_millis(10), Phase::SoftStart, &goals(0), None);
+        let nothing = vec![Reading::Missing; robot.joints.len()];
+        rec.push(
+            Duration::from_millis(10),
+            Phase::SoftStart,
+            &goals(0),
+            &nothing,
+        );
         rec.push(
             Duration::from_millis(20),
             Phase::Dance,
             &goals(40),
-            Some(&present),
+            &present,
         );
         rec.set_music_at_dance_start(1.25);
         let path = std::env::temp_dir().join(format!("pamd-read-back-{}.npz", std::process::id()));

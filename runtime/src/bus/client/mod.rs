@@ -6,7 +6,7 @@ mod requests;
 use super::error::{BusError, ServoError};
 use super::transport::{Transport, wire_time};
 use super::wire::WireDecoder;
-use super::{Goal, PingInfo, ServoBus};
+use super::{Goal, PingInfo, Reading, ServoBus};
 use bridge::control_table::{self, Register, ServoModel, names};
 use bridge::{Protocol, ServoId, Ticks, dxl2};
 use std::collections::BTreeMap;
@@ -265,17 +265,27 @@ impl<T: Transport> ProtocolBus<T> {
 
     /// Decode buffered bytes; true once a status packet from `id` is in `self.reply`.
     fn decode_one(&mut self, id: ServoId) -> Result<bool, BusError> {
-        let v2 = self.config.protocol == Protocol::Dxl2;
         loop {
-            let f = match self.decoder.next_frame() {
+            match self.next_status() {
                 None => return Ok(false),
                 Some(Err(source)) => return Err(BusError::Corrupt { id, source }),
-                Some(Ok(f)) => f,
+                Some(Ok(from)) if from == id.0 || id.is_broadcast() => return Ok(true),
+                Some(Ok(_)) => {}
+            }
+        }
+    }
+
+    /// Decode the next buffered status packet into `self.reply` and give its sender's id;
+    /// `None` until more bytes come.
+    fn next_status(&mut self) -> Option<Result<u8, bridge::DecodeError>> {
+        let v2 = self.config.protocol == Protocol::Dxl2;
+        loop {
+            let f = match self.decoder.next_frame()? {
+                Err(source) => return Some(Err(source)),
+                Ok(f) => f,
             };
             // Protocol 2.0 instruction packets are our own echo on adapters that loop TX back.
-            if (v2 && (f.code != dxl2::instruction::code::STATUS || f.params.is_empty()))
-                || (f.id != id.0 && !id.is_broadcast())
-            {
+            if v2 && (f.code != dxl2::instruction::code::STATUS || f.params.is_empty()) {
                 continue;
             }
             // Keep the error byte first: Protocol 2.0 carries it in the parameters,
@@ -286,7 +296,146 @@ impl<T: Transport> ProtocolBus<T> {
                 raw.push(f.code);
             }
             raw.extend_from_slice(f.params);
-            return Ok(true);
+            return Some(Ok(f.id));
+        }
+    }
+
+    /// The last reply as a position reading of register `reg`.
+    fn reading(&self, reg: &Register) -> Reading {
+        let byte = self.reply.error();
+        let error = (byte != 0).then(|| ServoError::from_byte(self.config.protocol, byte));
+        let data = self.reply.data();
+        match reg.decode(data, self.config.protocol.byte_order()) {
+            Ok(v) if data.len() == reg.size as usize => Reading::Position {
+                ticks: Ticks(v),
+                error,
+            },
+            _ => error.map_or(Reading::Missing, Reading::Refused),
+        }
+    }
+
+    /// Move the buffered replies from servos in `ids` into `out` (first reply per servo);
+    /// returns how many were filled. A damaged reply leaves its servo missing.
+    fn take_readings(&mut self, reg: &Register, ids: &[ServoId], out: &mut [Reading]) -> usize {
+        let mut filled = 0;
+        while let Some(next) = self.next_status() {
+            let Ok(from) = next else { continue };
+            if let Some(i) = ids.iter().position(|id| id.0 == from)
+                && out[i] == Reading::Missing
+            {
+                self.note_alert();
+                out[i] = self.reading(reg);
+                filled += 1;
+            }
+        }
+        filled
+    }
+
+    /// One SYNC_READ of `reg`, collecting whichever servos answer before the deadline.
+    fn sync_read_each(
+        &mut self,
+        reg: &Register,
+        ids: &[ServoId],
+        out: &mut [Reading],
+    ) -> Result<(), BusError> {
+        let size = reg.size as usize;
+        let len = requests::sync_read(
+            self.config.protocol,
+            &mut self.tx,
+            reg.address,
+            size,
+            ids,
+            false,
+        )?;
+        self.send(len)?;
+        let timeout = self.timeout_for(len, ids.len() * (size + 12), ids.len());
+        let deadline = Instant::now() + timeout;
+        let mut waiting = ids.len();
+        loop {
+            waiting -= self.take_readings(reg, ids, out);
+            if waiting == 0 {
+                return Ok(());
+            }
+            // Past the deadline this still takes what has already arrived.
+            let remaining = deadline.saturating_duration_since(Instant::now());
+            let n = self.transport.recv(&mut self.rx, remaining)?;
+            if n == 0 {
+                return Ok(());
+            }
+            let mut off = 0;
+            while off < n {
+                off += self.decoder.push(&self.rx[off..n]);
+                // A full decoder makes room by decoding.
+                if off < n {
+                    waiting -= self.take_readings(reg, ids, out);
+                }
+            }
+        }
+    }
+
+    /// One FAST_SYNC_READ of `reg`: one combined reply, so a lost one loses every servo.
+    fn fast_sync_read_each(
+        &mut self,
+        reg: &Register,
+        ids: &[ServoId],
+        out: &mut [Reading],
+    ) -> Result<(), BusError> {
+        let size = reg.size as usize;
+        let len = requests::sync_read(
+            self.config.protocol,
+            &mut self.tx,
+            reg.address,
+            size,
+            ids,
+            true,
+        )?;
+        self.send(len)?;
+        let timeout = self.timeout_for(len, ids.len() * (size + 12), ids.len());
+        match self.receive(ServoId::BROADCAST, Instant::now() + timeout, timeout) {
+            Ok(()) => {}
+            Err(e) if e.is_retryable() => return Ok(()),
+            Err(e) => return Err(e),
+        }
+        let frame = dxl2::Frame {
+            id: ServoId::BROADCAST.0,
+            instruction: dxl2::instruction::code::STATUS,
+            params: &self.reply.raw,
+        };
+        let Ok(reply) = dxl2::FastSyncReply::parse(&frame, size as u16) else {
+            return Ok(());
+        };
+        for (id, error, data) in reply.entries() {
+            let Some(i) = ids.iter().position(|&x| x == id) else {
+                continue;
+            };
+            if error.alert() {
+                self.stats.alerts += 1;
+            }
+            let error = (!error.is_ok()).then_some(ServoError::Dxl2(error));
+            out[i] = match reg.decode(data, self.config.protocol.byte_order()) {
+                Ok(v) if data.len() == size => Reading::Position {
+                    ticks: Ticks(v),
+                    error,
+                },
+                _ => error.map_or(Reading::Missing, Reading::Refused),
+            };
+        }
+        Ok(())
+    }
+
+    /// One READ of `reg` from one servo (Protocol 1.0 has no sync read).
+    fn read_reading(&mut self, reg: &Register, id: ServoId) -> Result<Reading, BusError> {
+        let size = reg.size as usize;
+        let len = requests::read(self.config.protocol, &mut self.tx, id, reg.address, size)?;
+        self.send(len)?;
+        let timeout = self.timeout_for(len, size + 12, 1);
+        match self.receive(id, Instant::now() + timeout, timeout) {
+            Ok(()) => {
+                self.note_alert();
+                Ok(self.reading(reg))
+            }
+            Err(e) if e.is_retryable() => Ok(Reading::Missing),
+            Err(e) => Err(e),
         }
     }
 
@@ -649,6 +798,40 @@ impl<T: Transport> ServoBus for ProtocolBus<T> {
             *slot = Ticks(v);
         }
         Ok(())
+    }
+
+    fn read_each(&mut self, ids: &[ServoId], out: &mut [Reading]) -> Result<(), BusError> {
+        if ids.len() != out.len() {
+            return Err(BusError::Encode(format!(
+                "{} ids but {} outputs",
+                ids.len(),
+                out.len()
+            )));
+        }
+        out.fill(Reading::Missing);
+        let Some(&first) = ids.first() else {
+            return Ok(());
+        };
+        if ids.len() > 253 {
+            return Err(BusError::Encode(format!(
+                "{} servos exceed one sync read",
+                ids.len()
+            )));
+        }
+        let (_, reg) = self.register(first, names::PRESENT_POSITION)?;
+        match (self.config.read_mode, self.config.protocol) {
+            (ReadMode::FastSync, Protocol::Dxl2) => self.fast_sync_read_each(reg, ids, out),
+            (
+                ReadMode::FastSync | ReadMode::Sync,
+                Protocol::Dxl2 | Protocol::Sts | Protocol::Scs,
+            ) => self.sync_read_each(reg, ids, out),
+            _ => {
+                for (slot, &id) in out.iter_mut().zip(ids) {
+                    *slot = self.read_reading(reg, id)?;
+                }
+                Ok(())
+            }
+        }
     }
 
     fn set_torque(&mut self, ids: &[ServoId], on: bool) -> Result<(), BusError> {

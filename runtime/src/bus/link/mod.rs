@@ -14,7 +14,7 @@ pub use error::LinkError;
 pub use options::{LinkOptions, LinkSetup};
 pub use port::{LinkPort, SerialLink};
 
-use crate::bus::{BusError, Goal, PingInfo, ServoBus};
+use crate::bus::{BusError, Goal, PingInfo, Reading, ServoBus};
 use bridge::control_table::ServoModel;
 use bridge::link::{
     DeviceMessage, DeviceState, FrameDecoder, HostMessage, Keyframe, MAX_FRAME, RobotConfig,
@@ -328,6 +328,51 @@ impl<P: LinkPort> ServoBus for LinkBus<P> {
                         reason: "telemetry carries fewer positions than servos".into(),
                     })?;
             *slot = Ticks(position);
+        }
+        Ok(())
+    }
+
+    /// Each servo from the newest telemetry (waiting for one if none is fresh); the servos
+    /// the firmware reports faults for are missing or refused.
+    fn read_each(&mut self, ids: &[ServoId], out: &mut [Reading]) -> Result<(), BusError> {
+        out.fill(Reading::Missing);
+        self.receive(Duration::ZERO)?;
+        let max_age = self.telemetry_max_age();
+        let fresh = |bus: &mut Self| {
+            let now = bus.port.now();
+            bus.latest
+                .as_ref()
+                .is_some_and(|l| now.saturating_sub(l.at) <= max_age)
+        };
+        if !fresh(self) {
+            self.receive(max_age)?;
+        }
+        if !fresh(self) {
+            return Ok(());
+        }
+        let Some(latest) = self.latest.as_ref() else {
+            return Ok(());
+        };
+        for (&id, slot) in ids.iter().zip(out.iter_mut()) {
+            let Some(i) = self.ids.iter().position(|&x| x == id) else {
+                continue;
+            };
+            *slot = match latest.telemetry.faults.iter().find(|f| f.id == id.0) {
+                Some(f) => match f.kind {
+                    ServoFaultKind::Timeout | ServoFaultKind::Corrupt => Reading::Missing,
+                    ServoFaultKind::Error(byte) => {
+                        Reading::Refused(crate::bus::ServoError::from_byte(self.protocol, byte))
+                    }
+                },
+                None => latest
+                    .telemetry
+                    .positions_ticks
+                    .get(i)
+                    .map_or(Reading::Missing, |&p| Reading::Position {
+                        ticks: Ticks(p),
+                        error: None,
+                    }),
+            };
         }
         Ok(())
     }

@@ -1,5 +1,5 @@
 //! Faults a simulated servo can be told to show: lost or damaged replies, late replies,
-//! vanishing from the bus, an overload.
+//! vanishing from the bus, an overload, a jammed horn.
 
 use std::time::Duration;
 
@@ -20,6 +20,8 @@ pub struct Faults {
     pub vanished: bool,
     /// The servo reports an overload: error bits in every reply, torque off.
     pub overload: bool,
+    /// The servo is jammed: it answers as usual but its horn does not move.
+    pub stuck: bool,
 }
 
 /// What to do with one reply.

@@ -295,7 +295,7 @@ impl SimServo {
         if dt_total <= 0.0 {
             return;
         }
-        if !self.torque_on() || self.faults.overload {
+        if !self.torque_on() || self.faults.overload || self.faults.stuck {
             self.velocity = 0.0;
             self.sync_feedback();
             return;

@@ -11,7 +11,8 @@ use pamd::bus::sim::{Faults, SimBus, SimTransport};
 use pamd::bus::{ProtocolBus, ServoId};
 use pamd::motion::Fps;
 use pamd::playback::{
-    EndReason, Fault, Hooks, LoopClock, PlayConfig, PlayReport, Player, Recording, VirtualClock,
+    EndReason, Fault, Hooks, LoopClock, PlayConfig, PlayError, PlayReport, Player, Recording,
+    VirtualClock,
 };
 use pamd::retarget::RobotTrajectory;
 use pamd::robot::Robot;
@@ -79,9 +80,20 @@ struct Run {
 }
 
 fn play(seed: u64, at: Duration, inject: impl FnMut(&mut SimBus)) -> Run {
+    play_on(seed, |_| {}, at, inject).expect("playback starts")
+}
+
+/// [`play`] on servos that `before` has given faults from the start.
+fn play_on(
+    seed: u64,
+    mut before: impl FnMut(&mut SimBus),
+    at: Duration,
+    inject: impl FnMut(&mut SimBus),
+) -> Result<Run, PlayError> {
     let robot = op3();
     let mut sim = robot.sim_bus().expect("op3 simulates");
     sim.seed(seed);
+    before(&mut sim);
     let mut bus = robot.bus(SimTransport::new(sim)).expect("op3 bus");
     let mut trajectory = swing(&robot);
     let trajectory_s = trajectory.duration_s();
@@ -92,29 +104,27 @@ fn play(seed: u64, at: Duration, inject: impl FnMut(&mut SimBus)) -> Run {
         at,
         inject: Some(inject),
     };
-    let report = Player::new(&robot, ticks)
-        .run(
-            &mut bus,
-            &mut clock,
-            &mut trajectory,
-            &PlayConfig {
-                rate_hz: RATE_HZ,
-                ..PlayConfig::default()
-            },
-            Hooks {
-                stop: &stop,
-                record: Some(&mut recording),
-                on_dance_start: None,
-            },
-        )
-        .expect("playback runs");
-    Run {
+    let report = Player::new(&robot, ticks).run(
+        &mut bus,
+        &mut clock,
+        &mut trajectory,
+        &PlayConfig {
+            rate_hz: RATE_HZ,
+            ..PlayConfig::default()
+        },
+        Hooks {
+            stop: &stop,
+            record: Some(&mut recording),
+            on_dance_start: None,
+        },
+    )?;
+    Ok(Run {
         robot,
         report,
         recording,
         bus,
         trajectory_s,
-    }
+    })
 }
 
 fn every_servo(f: impl Fn(&mut Faults)) -> impl FnMut(&mut SimBus) {
@@ -339,4 +349,37 @@ fn a_jammed_joint_is_a_tracking_fault() {
     let after = run.stopped_after_s(Duration::from_secs_f64(found));
     assert!(after <= 1.0, "torque off {after:.2} s after the fault");
     assert!(run.torque_off());
+}
+
+#[test]
+fn a_lossy_bus_still_starts_and_a_silent_servo_is_named_before_anything_moves() {
+    // Before: one sync read with three tries, which 5 % loss on 20 servos fails one time in four.
+    for seed in 1..=8 {
+        let run = play_on(
+            seed,
+            every_servo(|f| f.drop_rate = 0.05),
+            Duration::MAX,
+            |_| {},
+        );
+        assert!(run.is_ok(), "seed {seed}: {:?}", run.err());
+    }
+    let refused = play_on(
+        1,
+        one_servo(7, |f| f.vanished = true),
+        Duration::MAX,
+        |_| {},
+    );
+    match refused {
+        Err(e @ PlayError::NoAnswer { .. }) => {
+            let message = e.to_string();
+            assert!(
+                message.starts_with("servo 7 answered none of 10 reads"),
+                "{message}"
+            );
+        }
+        other => panic!(
+            "not refused for the silent servo: {:?}",
+            other.map(|r| r.report)
+        ),
+    }
 }

@@ -80,6 +80,20 @@ impl fmt::Display for ServoError {
     }
 }
 
+/// The meaning of a Protocol 2.0 `hardware_error_status` byte.
+pub fn hardware_bits(byte: u8) -> String {
+    let names: Vec<&str> = bridge::dxl2::status::HARDWARE_ERROR_BITS
+        .iter()
+        .filter(|(bit, _)| byte & bit != 0)
+        .map(|&(_, name)| name)
+        .collect();
+    if names.is_empty() {
+        format!("hardware_error_status {byte:#04x}")
+    } else {
+        format!("{} (hardware_error_status {byte:#04x})", names.join(", "))
+    }
+}
+
 /// Everything a bus operation can fail with.
 #[derive(Debug, thiserror::Error)]
 pub enum BusError {
@@ -141,5 +155,19 @@ impl BusError {
     /// True for errors worth retrying: lost or damaged replies.
     pub fn is_retryable(&self) -> bool {
         matches!(self, BusError::Timeout { .. } | BusError::Corrupt { .. })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hardware_error_status_bits_are_named() {
+        assert_eq!(
+            hardware_bits(0x24),
+            "overheating error, overload error (hardware_error_status 0x24)"
+        );
+        assert_eq!(hardware_bits(0x40), "hardware_error_status 0x40");
     }
 }

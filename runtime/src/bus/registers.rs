@@ -1,6 +1,7 @@
 //! Registers by name or address, read and written as integer values through any [`ServoBus`].
 
-use super::{BusError, ServoBus, ServoId};
+use super::{BusError, ServoBus, ServoError, ServoId};
+use bridge::control_table::names;
 use bridge::control_table::{Register, ServoModel};
 use thiserror::Error;
 
@@ -112,4 +113,27 @@ pub fn write_value(
         })?;
     bus.write(id, reg.address, bytes)?;
     Ok(())
+}
+/// Name a hardware error: Protocol 2.0 servos only raise an alert bit, so their
+/// `hardware_error_status` register is read to say which.
+pub fn describe_hardware<B: ServoBus>(
+    bus: &mut B,
+    id: ServoId,
+    model: &ServoModel,
+    error: ServoError,
+) -> String {
+    if !matches!(error, ServoError::Dxl2(_)) {
+        return error.to_string();
+    }
+    let Some(reg) = model.register(names::HARDWARE_ERROR_STATUS) else {
+        return format!(
+            "a hardware alert ({} has no hardware_error_status)",
+            model.name
+        );
+    };
+    let mut byte = [0u8; 1];
+    match bus.read(id, reg.address, &mut byte) {
+        Ok(()) => super::error::hardware_bits(byte[0]),
+        Err(e) => format!("a hardware alert (hardware_error_status unreadable: {e})"),
+    }
 }

@@ -1,11 +1,11 @@
 //! `pamd bus`: scan, ping, read, write, torque and watch servos on a serial port.
 
 use super::ids::{IdList, parse_id, parse_id_list, parse_ids};
+use crate::bus::error::hardware_bits;
+use crate::bus::registers::describe_hardware;
 use crate::bus::registers::{self, resolve};
 use crate::bus::serial::{LATENCY_ADVICE, SerialTransport};
-use crate::bus::{
-    BusConfig, BusError, ProtocolBus, ReadMode, RetryPolicy, ServoBus, ServoId, Ticks,
-};
+use crate::bus::{BusConfig, ProtocolBus, ReadMode, Reading, RetryPolicy, ServoBus, ServoId};
 use anyhow::{Context, bail};
 use bridge::Protocol;
 use bridge::control_table::{ServoModel, model_by_name, names};
@@ -32,9 +32,9 @@ pub struct BusArgs {
     /// Reply timeout in milliseconds, beyond the packet's wire time.
     #[arg(long, default_value_t = 20)]
     timeout_ms: u64,
-    /// Tries per request.
-    #[arg(long, default_value_t = 3)]
-    retries: u32,
+    /// Tries per request [default: 3; 1 for scan, which is mostly waiting on silence].
+    #[arg(long)]
+    retries: Option<u32>,
     #[command(subcommand)]
     command: BusCommand,
 }
@@ -135,7 +135,7 @@ fn open(args: &BusArgs) -> anyhow::Result<ProtocolBus<SerialTransport>> {
         })?;
     let mut config = BusConfig::new(args.protocol);
     config.retry = RetryPolicy {
-        attempts: args.retries.max(1),
+        attempts: args.retries.unwrap_or(3).max(1),
         timeout: Duration::from_millis(args.timeout_ms),
     };
     config.default_model = args.model;
@@ -205,10 +205,10 @@ pub fn run(args: BusArgs) -> anyhow::Result<()> {
     let mut bus = open(&args)?;
     match &args.command {
         BusCommand::Scan { ids } => {
-            // One short try per id: a scan is mostly waiting on silence.
+            // One short try per id unless told otherwise: a scan is mostly waiting on silence.
             let retry = bus.config().retry;
             bus.set_retry(RetryPolicy {
-                attempts: 1,
+                attempts: args.retries.unwrap_or(1).max(1),
                 ..retry
             });
             let started = Instant::now();
@@ -249,6 +249,18 @@ pub fn run(args: BusArgs) -> anyhow::Result<()> {
                 info.model_name(),
                 info.model_number
             );
+            // Protocol 2.0 replies only flag a hardware error; the register says which.
+            if let Some(reg) = info
+                .model
+                .and_then(|m| m.register(names::HARDWARE_ERROR_STATUS))
+            {
+                let mut byte = [0u8; 1];
+                match bus.read(id, reg.address, &mut byte) {
+                    Ok(()) if byte[0] == 0 => println!("hardware errors: none"),
+                    Ok(()) => println!("hardware errors: {}", hardware_bits(byte[0])),
+                    Err(e) => eprintln!("warning: hardware_error_status unreadable: {e}"),
+                }
+            }
         }
         BusCommand::Read { id, register } => {
             let id = ServoId(*id);
@@ -325,23 +337,43 @@ fn watch(
         .iter()
         .map(|id| format!("{:>6}", format!("#{id}")))
         .collect();
+    eprintln!("present positions in ticks; -- no reply, ! error bits (named when they change)");
     println!("{}", header.join(" "));
-    let mut positions = vec![Ticks(0); ids.len()];
+    let mut readings = vec![Reading::Missing; ids.len()];
+    let mut shown: Vec<Option<u8>> = vec![None; ids.len()];
     let mut next = Instant::now();
     let mut n = 0u64;
     let stdout = std::io::stdout();
     loop {
-        match bus.read_positions(ids, &mut positions) {
-            Ok(()) => {
-                let line: Vec<String> = positions.iter().map(|p| format!("{:>6}", p.0)).collect();
-                let mut out = stdout.lock();
-                writeln!(out, "{}", line.join(" "))?;
-                out.flush()?;
+        bus.read_each(ids, &mut readings)
+            .context("reading present positions")?;
+        let line: Vec<String> = readings
+            .iter()
+            .map(|r| match r {
+                Reading::Position { ticks, error: None } => format!("{:>6}", ticks.0),
+                Reading::Position { ticks, .. } => format!("{:>5}!", ticks.0),
+                Reading::Refused(_) => format!("{:>6}", "!"),
+                Reading::Missing => format!("{:>6}", "--"),
+            })
+            .collect();
+        {
+            let mut out = stdout.lock();
+            writeln!(out, "{}", line.join(" "))?;
+            out.flush()?;
+        }
+        for ((&id, reading), shown) in ids.iter().zip(&readings).zip(&mut shown) {
+            let byte = reading.error().map(|e| e.byte());
+            if byte.is_some() && byte != *shown {
+                let error = reading.error().expect("just seen");
+                let what = match bus.model(id) {
+                    Some(model) if error.is_hardware() => describe_hardware(bus, id, model, error),
+                    _ => error.to_string(),
+                };
+                eprintln!("servo {id} reports: {what}");
             }
-            Err(e @ (BusError::Timeout { .. } | BusError::Corrupt { .. })) => {
-                eprintln!("warning: {e}")
+            if !matches!(reading, Reading::Missing) {
+                *shown = byte;
             }
-            Err(e) => return Err(e).context("reading present positions"),
         }
         n += 1;
         if count.is_some_and(|c| n >= c) {

@@ -178,9 +178,8 @@ pub fn retarget_file(args: &PlayArgs, robot: &Robot) -> anyhow::Result<RobotTraj
 fn print_report(r: &PlayReport, rate: f64) {
     println!("soft start    {:.2} s", r.soft_start_s);
     println!(
-        "ticks         {} at {rate} Hz ({:.1} s)",
-        r.ticks,
-        r.ticks as f64 / rate
+        "ticks         {} at {rate} Hz over {:.1} s",
+        r.ticks, r.elapsed_s
     );
     println!(
         "loop jitter   p50 {:.0} µs  p99 {:.0} µs  max {:.0} µs",
@@ -199,7 +198,7 @@ fn print_report(r: &PlayReport, rate: f64) {
         r.write_failures, r.read_failures, r.reads, r.lost_replies
     );
     if let Some(line) = bus_summary(r) {
-        println!("bus kept up?  no: {line}");
+        println!("bus slow      {line}");
     }
     if let (Some(at), crate::playback::EndReason::Fault(fault)) = (r.fault_at_s, &r.ended) {
         println!("fault         at {at:.2} s: {fault}");

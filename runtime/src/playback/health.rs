@@ -2,8 +2,7 @@
 //! loses replies, error bits a servo reports, and joints that cannot follow their goals.
 //! Each is a [`Fault`]: the loop stops the dance safely and the command exits non-zero.
 
-use crate::bus::{Reading, ServoBus, ServoError, ServoId, ServoModel};
-use bridge::control_table::names;
+use crate::bus::{Reading, ServoError, ServoId};
 use std::fmt;
 use std::time::Duration;
 
@@ -254,44 +253,6 @@ impl Health {
             });
         }
         Ok(())
-    }
-}
-
-/// Name a hardware error: Protocol 2.0 servos only raise an alert bit, so their
-/// `hardware_error_status` register is read to say which.
-pub fn describe_hardware<B: ServoBus>(
-    bus: &mut B,
-    id: ServoId,
-    model: &ServoModel,
-    error: ServoError,
-) -> String {
-    if !matches!(error, ServoError::Dxl2(_)) {
-        return error.to_string();
-    }
-    let Some(reg) = model.register(names::HARDWARE_ERROR_STATUS) else {
-        return format!(
-            "a hardware alert ({} has no hardware_error_status)",
-            model.name
-        );
-    };
-    let mut byte = [0u8; 1];
-    match bus.read(id, reg.address, &mut byte) {
-        Ok(()) => hardware_bits(byte[0]),
-        Err(e) => format!("a hardware alert (hardware_error_status unreadable: {e})"),
-    }
-}
-
-/// The meaning of a Protocol 2.0 `hardware_error_status` byte.
-pub fn hardware_bits(byte: u8) -> String {
-    let names: Vec<&str> = bridge::dxl2::status::HARDWARE_ERROR_BITS
-        .iter()
-        .filter(|(bit, _)| byte & bit != 0)
-        .map(|&(_, name)| name)
-        .collect();
-    if names.is_empty() {
-        format!("hardware_error_status {byte:#04x}")
-    } else {
-        format!("{} (hardware_error_status {byte:#04x})", names.join(", "))
     }
 }
 

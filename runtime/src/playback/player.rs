@@ -9,13 +9,14 @@
 //! [`Fault`]: the dance eases to rest within [`FAULT_EASE`] and torque goes off.
 //! Nothing in a tick allocates or locks: buffers are sized when the player is built.
 
-use super::health::{Fault, Health, HealthLimits, describe_hardware};
+use super::health::{Fault, Health, HealthLimits};
 use super::loop_clock::LoopClock;
 use super::read_pace::ReadPace;
 pub use super::record::Phase;
 use super::record::Recording;
 use super::stats::{Samples, Summary, micros};
 use super::targets::{Target, Targets};
+use crate::bus::registers::describe_hardware;
 use crate::bus::{BusError, Goal, Reading, ServoBus, ServoId, Ticks};
 use crate::robot::Robot;
 use crate::robot::limits::RateLimiter;
@@ -83,6 +84,8 @@ pub struct PlayReport {
     pub ended: EndReason,
     /// Ticks run, all phases.
     pub ticks: u64,
+    /// Loop time from torque on to the end, seconds.
+    pub elapsed_s: f64,
     /// Seconds of soft start before the dance.
     pub soft_start_s: f64,
     /// How late each tick woke after its deadline, µs.
@@ -116,12 +119,24 @@ pub struct PlayReport {
 #[derive(Debug, thiserror::Error)]
 pub enum PlayError {
     /// The servos could not be read or switched on; nothing was moved.
-    #[error("{what}: {source}")]
+    #[error("{what}")]
     Bus {
         /// What was being done.
         what: &'static str,
         /// The bus error.
         source: BusError,
+    },
+    /// Servos did not answer any of the reads of where they are; nothing was moved.
+    #[error(
+        "servo{} {} answered none of {reads} reads of the present position; nothing was moved (check ids, baud rate, protocol, wiring and power)",
+        if ids.len() == 1 { "" } else { "s" },
+        ids.iter().map(ToString::to_string).collect::<Vec<_>>().join(", ")
+    )]
+    NoAnswer {
+        /// The silent servos.
+        ids: Vec<ServoId>,
+        /// Reads tried.
+        reads: u32,
     },
     /// The trajectory does not match the robot.
     #[error("trajectory has joints {got:?}, robot {robot} has {expected:?}")]
@@ -191,6 +206,9 @@ pub struct LoopProgress {
 /// Longest ease to rest after a fault: the fault must end in torque off within a second
 /// of being found, eased as far as the joints' limits allow in that time.
 pub const FAULT_EASE: Duration = Duration::from_millis(400);
+
+/// Reads of where the servos are before giving up on a silent one.
+const START_READS: u32 = 10;
 
 /// Longest time one rate-limiter step spans: after a stall the joints move on at their
 /// limits from where they were rather than jump.
@@ -314,6 +332,7 @@ impl<'r> Player<'r> {
             report: PlayReport {
                 ended: EndReason::Finished,
                 ticks: 0,
+                elapsed_s: 0.0,
                 soft_start_s: 0.0,
                 wake_late_us: Summary::default(),
                 bus_us: Summary::default(),
@@ -369,11 +388,7 @@ impl<'r> Player<'r> {
         self.pace = ReadPace::new(config.rate_hz);
 
         // Start from where the servos are: hold them there, then switch torque on.
-        bus.read_positions(&self.ids, &mut self.present)
-            .map_err(|source| PlayError::Bus {
-                what: "reading present positions",
-                source,
-            })?;
+        self.read_start(bus)?;
         let mut here = vec![0.0; self.ids.len()];
         for (i, joint) in self.robot.joints.iter().enumerate() {
             let (min, max) = joint.limits_radians();
@@ -460,12 +475,47 @@ impl<'r> Player<'r> {
 
         self.report.ended = ended;
         self.report.ticks = self.tick;
+        self.report.elapsed_s = io.clock.now(io.bus).saturating_sub(start).as_secs_f64();
         self.report.slowest_read_every = self.pace.slowest();
         self.report.lost_replies = self.health.as_ref().map_or(0, Health::lost_replies);
         self.report.wake_late_us = self.wake.summary();
         self.report.bus_us = self.bus_time.summary();
         self.report.tracking_deg = self.tracking.summary();
         Ok(self.report)
+    }
+
+    /// Where every servo is before anything moves: reads until each has answered once, so
+    /// a lossy bus still starts (one sync read of 20 servos at 5 % loss fails two times in three).
+    fn read_start<B: ServoBus>(&mut self, bus: &mut B) -> Result<(), PlayError> {
+        let mut known = vec![false; self.ids.len()];
+        for _ in 0..START_READS {
+            bus.read_each(&self.ids, &mut self.readings)
+                .map_err(|source| PlayError::Bus {
+                    what: "reading present positions",
+                    source,
+                })?;
+            for ((reading, present), known) in
+                self.readings.iter().zip(&mut self.present).zip(&mut known)
+            {
+                if let Some(ticks) = reading.ticks() {
+                    *present = ticks;
+                    *known = true;
+                }
+            }
+            if known.iter().all(|&k| k) {
+                return Ok(());
+            }
+        }
+        Err(PlayError::NoAnswer {
+            ids: self
+                .ids
+                .iter()
+                .zip(&known)
+                .filter(|&(_, &k)| !k)
+                .map(|(&id, _)| id)
+                .collect(),
+            reads: START_READS,
+        })
     }
 
     /// Run ticks of `phase` until `source` ends it, a stop is asked for (not while easing

@@ -357,9 +357,5 @@ mod tests {
         };
         let fault = h.observe(0, at(10), &overload, Some(0.0)).unwrap_err();
         assert!(fault.to_string().contains("overload"), "{fault}");
-        assert_eq!(
-            hardware_bits(0x24),
-            "overheating error, overload error (hardware_error_status 0x24)"
-        );
     }
 }

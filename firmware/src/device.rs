@@ -6,6 +6,7 @@
 
 use crate::clock::{Micros, Monotonic};
 use crate::half_duplex::{HalfDuplex, SetBaud};
+use crate::host_clock::HostClock;
 use crate::keyframes::{KeyframeBuffer, Sample};
 use crate::limits::limit;
 use crate::servo_bus::{BusMaster, ReadFault};
@@ -45,8 +46,8 @@ pub struct Firmware<H, U, D, C> {
     goals: Vec<i32, MAX_SERVOS>,
     positions: Vec<i32, MAX_SERVOS>,
     faults: Vec<ServoFault, MAX_FAULTS>,
-    /// Device time minus host time, µs, learnt from the first keyframe of a run.
-    offset_us: Option<i64>,
+    /// The host's clock, from the times its keyframes and heartbeats carry.
+    host_clock: HostClock,
     last_host_frame: Micros,
     next_tick: Micros,
     ticks: u32,
@@ -78,7 +79,7 @@ where
             goals: Vec::new(),
             positions: Vec::new(),
             faults: Vec::new(),
-            offset_us: None,
+            host_clock: HostClock::new(),
             last_host_frame: now,
             next_tick: now,
             ticks: 0,
@@ -181,9 +182,8 @@ where
                     self.stats.keyframes_dropped += 1;
                     return;
                 }
-                // The first keyframe of a run fixes the host-to-device time offset.
-                self.offset_us
-                    .get_or_insert(now.0 as i64 - kf.host_time_us as i64);
+                // Every keyframe re-anchors the host's clock, so drift never eats the margin.
+                self.host_clock.observe(now, kf.host_time_us);
                 if self.buffer.push(kf).is_err() {
                     self.stats.keyframes_dropped += 1;
                 } else {
@@ -191,7 +191,11 @@ where
                 }
             }
             HostMessage::Torque { on } => self.torque(on),
-            HostMessage::Heartbeat { .. } => {}
+            HostMessage::Heartbeat { host_time_us } => {
+                if matches!(self.state, DeviceState::Playing) {
+                    self.host_clock.observe(now, host_time_us);
+                }
+            }
         }
     }
 
@@ -212,7 +216,7 @@ where
         self.ids = config.servos.iter().map(|s| s.id).collect();
         self.stats = LinkStats::default();
         self.buffer.clear();
-        self.offset_us = None;
+        self.host_clock.reset();
         self.ease = None;
         if master.set_torque(&mut self.bus, &self.ids, false).is_err() {
             self.stats.bus_io_errors += 1;
@@ -243,7 +247,7 @@ where
             return;
         };
         self.buffer.clear();
-        self.offset_us = None;
+        self.host_clock.reset();
         self.ease = None;
         if on {
             // Hold where the servos are now, not at goals from before torque went off.
@@ -285,7 +289,7 @@ where
         {
             self.state = DeviceState::Easing;
             self.buffer.clear();
-            self.offset_us = None;
+            self.host_clock.reset();
             self.ease = Some(Ease {
                 start: now,
                 from: self.goals.clone(),
@@ -297,7 +301,7 @@ where
         let mut ease_done = false;
         let write = match self.state {
             DeviceState::Playing => {
-                let offset = self.offset_us.unwrap_or(0);
+                let offset = self.host_clock.offset_us().unwrap_or(0);
                 let t_host = now.0 as i64 - offset - i64::from(config.jitter_margin_us);
                 if t_host >= 0 {
                     match self.buffer.sample(t_host as u64, &mut targets[..n]) {

@@ -5,7 +5,7 @@
 //!
 //! - [`device::Firmware`]: the loop body, generic over embedded-io UARTs, an embedded-hal
 //!   direction pin and a [`clock::Monotonic`] clock; a board calls `poll` in its main loop.
-//! - [`keyframes`], [`limits`], [`servo_bus`], [`half_duplex`]: its parts.
+//! - [`keyframes`], [`limits`], [`servo_bus`], [`half_duplex`], [`host_clock`]: its parts.
 //!
 //! The same code runs on the Pico (`firmware/pico`) and in the host's firmware-in-the-loop
 //! tests (`runtime/tests/firmware_in_the_loop.rs`).
@@ -16,6 +16,7 @@
 pub mod clock;
 pub mod device;
 pub mod half_duplex;
+pub mod host_clock;
 pub mod keyframes;
 pub mod limits;
 pub mod servo_bus;

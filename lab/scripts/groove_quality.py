@@ -41,7 +41,7 @@ def main():
         beats_file = wav.with_suffix(".beats.txt")
         beats_file.write_text("# MIDI beats, seconds\n" + "".join(f"{b:.6f}\n" for b in beats))
         dance = wav.with_suffix(".dance.npz")
-        subprocess.run([a.pamd, "generate", str(wav), "-o", str(dance), *a.generate], check=True,
+        subprocess.run([a.pamd, "generate", str(wav), "-o", str(dance), "--force", *a.generate], check=True,
                        capture_output=True)
         r = json.loads(subprocess.run([a.pamd, "eval", str(dance), "--music", str(wav), "--beats",
                                        str(beats_file), "--json"], check=True, capture_output=True,

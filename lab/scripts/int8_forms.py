@@ -49,7 +49,7 @@ def song_windows(pamd, song, data, n):
         sys.exit(f"int8_forms: {path} is missing (set DANCE_WITH_MELODY to the dance-with-melody folder)")
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "features.npy"
-        subprocess.run([str(pamd), "features", str(path), "-o", str(out)], check=True, capture_output=True)
+        subprocess.run([str(pamd), "features", str(path), "-o", str(out), "--force"], check=True, capture_output=True)
         feat = np.load(out).astype(np.float32)
     return [feat[s:s + 150] for s in np.linspace(0, len(feat) - 150, n).astype(int)]
 

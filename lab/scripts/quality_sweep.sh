@@ -31,7 +31,7 @@ for setting in "${settings[@]}"; do
       cp "$data/$s.npz" "$out/$s-$tag.npz"
     else
       # shellcheck disable=SC2086
-      "$pamd" generate "$data/$s.flac" -o "$out/$s-$tag.npz" $setting --length 60 --threads 1 >/dev/null 2>&1
+      "$pamd" generate "$data/$s.flac" -o "$out/$s-$tag.npz" --force $setting --length 60 --threads 1 >/dev/null 2>&1
     fi
     "$pamd" eval "$out/$s-$tag.npz" --music "$data/$s.flac" --length 60 --json > "$out/$s-$tag.json"
   done

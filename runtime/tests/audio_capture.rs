@@ -233,7 +233,9 @@ fn cli_device_choice_by_substring_must_be_unique() {
     );
     let rec = pamd(
         &setup.config,
-        &["audio", "record", "-d", "nothing", "-s", "0.1", "-o", out],
+        &[
+            "audio", "record", "-d", "nothing", "-s", "0.1", "-o", out, "--force",
+        ],
     );
     let err = String::from_utf8_lossy(&rec.stderr);
     assert!(!rec.status.success());

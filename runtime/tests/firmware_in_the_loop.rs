@@ -11,7 +11,7 @@ use pamd::bus::link::{LinkBus, LinkError, LinkOptions};
 use pamd::bus::sim::GoalRecord;
 use pamd::bus::{Goal, ServoBus};
 use pamd::motion::Fps;
-use pamd::playback::{EndReason, Hooks, PlayConfig, Player};
+use pamd::playback::{EndReason, Hooks, LoopClock, PlayConfig, Player};
 use pamd::retarget::RobotTrajectory;
 use pamd::robot::Robot;
 use std::sync::atomic::AtomicBool;
@@ -161,30 +161,32 @@ fn the_mcu_interpolates_between_keyframes_and_enforces_the_limits_itself() {
     torque_on_and_settle(&mut bus);
     let margin = Duration::from_micros(u64::from(cfg.jitter_margin_us));
 
-    // Servo 0 ramps +100 ticks per 100 ms (well inside its speed limit); servo 1 is sent
-    // 500 ticks past its maximum, which only the firmware's clamp stands between.
+    // Servo 0 ramps +100 ticks per 100 ms (well inside its speed limit) in keyframes 10 ms
+    // apart, which the 200 Hz bus splits in two; servo 1 is sent 500 ticks past its
+    // maximum, which only the firmware's clamp stands between.
     let ids: Vec<ServoId> = cfg.servos.iter().map(|s| ServoId(s.id)).collect();
     let mut held = vec![Ticks(0); ids.len()];
     bus.read_positions(&ids, &mut held).expect("telemetry");
     let base: Vec<i32> = held.iter().map(|t| t.0).collect();
     let t0 = bus.port_mut().time() + Duration::from_millis(10);
     let step = Duration::from_millis(100);
-    let mut frames = Vec::new();
-    for k in 0..4 {
+    let every = Duration::from_millis(10);
+    // Each keyframe is sent at the host time it carries, as the host's player does (the
+    // firmware reads the host's clock from them).
+    bus.port_mut().run_until(t0, false);
+    let start = bus.port_mut().time();
+    for k in 0..=30 {
         let mut g = base.clone();
-        g[0] += 100 * k;
-        if k >= 2 {
+        g[0] += 10 * k;
+        if k >= 10 {
             g[1] = cfg.servos[1].max_ticks + 500;
         }
-        frames.push((t0 + step * k as u32, g));
+        let t = t0 + every * k as u32;
+        bus.port_mut().run_until(t, false);
+        bus.send(&keyframe(t, &g)).expect("send");
+        bus.port_mut().firmware.poll();
     }
-    for (t, g) in &frames {
-        bus.send(&keyframe(*t, g)).expect("send");
-    }
-    let start = bus.port_mut().time();
-    bus.port_mut().firmware.poll();
     let end = t0 + step * 4 + margin + Duration::from_millis(300);
-    // Keep the watchdog fed while the keyframes play.
     while bus.port_mut().time() < end {
         bus.heartbeat().expect("heartbeat");
         let t = bus.port_mut().time() + Duration::from_millis(50);
@@ -198,8 +200,7 @@ fn the_mcu_interpolates_between_keyframes_and_enforces_the_limits_itself() {
         .into_iter()
         .filter(|r| r.time > start)
         .collect();
-    // The first keyframe's arrival (at `start`) anchors the firmware's timeline: keyframe
-    // k plays at start + (its time - t0) + margin, whatever the host clock's offset.
+    // Keyframe k, sent at host time t0 + k·step, plays a margin later.
     let slope = 100.0 / step.as_secs_f64(); // ticks per second
     let wire = pamd::bus::transport::wire_time(14 + 5 * cfg.servos.len(), cfg.baud);
     let mut checked = 0;
@@ -336,4 +337,123 @@ fn a_baud_the_uart_cannot_make_is_refused_at_configuration() {
     )
     .expect_err("baud mismatch");
     assert!(matches!(err, LinkError::Rejected(_)), "{err}");
+}
+
+/// The player's clock on the firmware-in-the-loop, noting how many keyframes the firmware
+/// holds at each tick while it plays.
+struct WatchBuffer {
+    levels: (usize, usize),
+    playing: bool,
+    /// When the firmware's underrun or dropped-keyframe counts went up once it played, and to
+    /// what.
+    misses: Vec<(Duration, u32, u32)>,
+    /// The counts when it started playing.
+    before: Option<(u32, u32)>,
+}
+
+impl LoopClock<LinkBus<FilPort>> for WatchBuffer {
+    fn now(&mut self, bus: &mut LinkBus<FilPort>) -> Duration {
+        FilClock.now(bus)
+    }
+
+    fn wait_until(&mut self, bus: &mut LinkBus<FilPort>, deadline: Duration) {
+        FilClock.wait_until(bus, deadline);
+        let now = bus.port_mut().time();
+        let firmware = &bus.port_mut().firmware;
+        let stats = firmware.stats();
+        let counts = (stats.underruns, stats.keyframes_dropped);
+        // The hold written before torque goes on is dropped by design: count from playing.
+        if let Some(before) = self.before {
+            let last = self.misses.last().map_or(before, |m| (m.1, m.2));
+            if counts != last {
+                self.misses.push((now, counts.0, counts.1));
+            }
+        }
+        if firmware.state() == DeviceState::Playing {
+            self.before.get_or_insert(counts);
+            let level = firmware.buffer_level();
+            if self.playing {
+                self.levels = (self.levels.0.min(level), self.levels.1.max(level));
+            }
+            // Count from the second keyframe on: the first fills the margin.
+            self.playing = true;
+        }
+    }
+}
+
+/// The firmware re-anchors the host's clock on every keyframe: with the MCU's crystal 200
+/// ppm fast or slow, an hour of dance plays a jitter margin behind the host from start to
+/// end. Before, it anchored once: fast, the margin was gone after 150 s (underruns); slow,
+/// the robot fell 0.72 s behind and the buffer overflowed after 51 minutes.
+#[test]
+fn an_hour_on_a_drifting_mcu_clock_stays_a_margin_behind_the_host() {
+    let seconds: f64 = std::env::var("PAMD_DRIFT_TEST_S")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(3600.0);
+    // One thread per crystal: an hour of simulated bus is a minute and a half of debug build.
+    let runs: Vec<_> = [200.0, -200.0]
+        .into_iter()
+        .map(|ppm| std::thread::spawn(move || play_an_hour_drifting(ppm, seconds)))
+        .collect();
+    for run in runs {
+        run.join().expect("the drift run panicked");
+    }
+}
+
+fn play_an_hour_drifting(ppm: f64, seconds: f64) {
+    let robot = op3();
+    let port = FilPort::drifting(robot.sim_bus().expect("op3 simulates"), ppm);
+    let options = LinkOptions::default();
+    let mut bus = LinkBus::connect(port, robot.link_setup(&options).expect("op3 fits"), options)
+        .expect("the firmware accepts op3");
+    let fps = Fps::CONTRACT;
+    let frames = (seconds * fps.get()) as usize;
+    let columns: Vec<Vec<f32>> = robot
+        .joints
+        .iter()
+        .map(|j| {
+            (0..frames)
+                .map(|f| {
+                    let t = f as f32 / fps.get() as f32;
+                    j.rest.to_radians().0 + 0.2 * (0.5 * t).sin()
+                })
+                .collect()
+        })
+        .collect();
+    let names = robot.joints.iter().map(|j| j.name.clone()).collect();
+    let mut trajectory = RobotTrajectory::from_columns(fps, names, &columns);
+    let stop = AtomicBool::new(false);
+    let mut clock = WatchBuffer {
+        levels: (usize::MAX, 0),
+        playing: false,
+        misses: Vec::new(),
+        before: None,
+    };
+    let report = Player::new(&robot, 1000)
+        .run(
+            &mut bus,
+            &mut clock,
+            &mut trajectory,
+            &PlayConfig::default(),
+            Hooks::stop_only(&stop),
+        )
+        .expect("playback runs");
+    assert_eq!(report.ended, EndReason::Finished, "{ppm} ppm: {report:?}");
+    // No keyframe held short or dropped while the dance played (the last ticks of the
+    // ease to rest, after the final keyframe, hold by design).
+    let dance_end = Duration::from_secs_f64(report.soft_start_s + seconds);
+    let during: Vec<_> = clock.misses.iter().filter(|m| m.0 <= dance_end).collect();
+    assert!(
+        during.is_empty(),
+        "{ppm} ppm: {} misses while dancing, the first at {:?}",
+        during.len(),
+        during.first().map(|m| m.0)
+    );
+    // 30 ms of margin at 100 Hz is three keyframes; drift must not move that.
+    let (low, high) = clock.levels;
+    assert!(
+        (2..=5).contains(&low) && (2..=5).contains(&high),
+        "{ppm} ppm: the firmware held {low}..={high} keyframes"
+    );
 }

@@ -263,6 +263,26 @@ fn an_overloaded_servo_stops_the_dance_and_is_named() {
     assert!(err.contains("turned torque off"), "{err}");
 }
 
+/// Before: a missing --music file was warned about as an audio device problem, and the dance
+/// went on without it.
+#[test]
+fn a_missing_music_file_is_named_not_blamed_on_the_sound_card() {
+    let dance = dance_file();
+    let (ok, out, err) = run(&[
+        "play",
+        dance.to_str().unwrap(),
+        "--robot",
+        "op3",
+        "--sim",
+        "--music",
+        "/nonexistent/song.flac",
+    ]);
+    assert!(!ok, "{out}");
+    assert!(err.contains("--music /nonexistent/song.flac"), "{err}");
+    assert!(!err.contains("audio output"), "{err}");
+    assert!(out.is_empty(), "played: {out}");
+}
+
 #[test]
 fn bad_input_names_what_is_wrong() {
     let missing = run(&["play", "/nonexistent/dance.npz", "--robot", "op3", "--sim"]);

@@ -383,3 +383,31 @@ fn a_lossy_bus_still_starts_and_a_silent_servo_is_named_before_anything_moves() 
         ),
     }
 }
+
+#[test]
+fn a_hot_servo_stops_the_dance_before_its_shutdown() {
+    // The XM430's temperature limit is 80 °C; the loop stops 5 °C under it.
+    let run = play(1, FAULT_AT, one_servo(9, |f| f.temperature_c = Some(76)));
+    let message = assert_stops_for("hot", run, |f| {
+        matches!(
+            f,
+            Fault::Hot {
+                id: ServoId(9),
+                celsius: 76,
+                limit_c: 80,
+                ..
+            }
+        )
+    });
+    assert!(message.contains("servo 9"), "{message}");
+}
+
+#[test]
+fn a_sagging_supply_stops_the_dance() {
+    // The XM430 cuts off under 9.5 V; the supply drops to 9.7 V.
+    let run = play(1, FAULT_AT, every_servo(|f| f.voltage_dv = Some(97)));
+    assert_stops_for("low voltage", run, |f| {
+        matches!(f, Fault::LowVoltage { .. })
+    });
+    // A healthy 12 V never trips it (the other tests run at 12 V).
+}

@@ -317,6 +317,21 @@ fn velocity_not_positive_or_above_rated() {
     );
 }
 
+/// Before: 1e300 read into an f32 was reported as "inf", a number nobody wrote.
+#[test]
+fn a_number_too_large_for_its_field_is_shown_as_written() {
+    one_problem(
+        &two_joints(&[("max_velocity_dps", "1e300")]),
+        "max_velocity_dps",
+        "1e300 is not a positive speed",
+    );
+    one_problem(
+        &two_joints(&[]).replace("thigh_m = 0.11", "thigh_m = 1e300"),
+        "kinematics.thigh_m",
+        "1e300 is not a length in metres",
+    );
+}
+
 #[test]
 fn acceleration_not_positive() {
     one_problem(

@@ -480,7 +480,7 @@ def record(dances: list[str], args, folder: Path, robot: str) -> list[str]:
         rec = folder / "rec" / (Path(d).stem + ".npz")
         cmd = [
             args.pamd, "play", d, "--robot", robot, "--sim", "--fast",
-            "--record", str(rec), "--trim-non-finite", "--legs", args.legs,
+            "--record", str(rec), "--force", "--trim-non-finite", "--legs", args.legs,
         ]
         if args.seconds is not None:
             cmd += ["--seconds", str(args.seconds)]
@@ -531,7 +531,7 @@ def mma_dances(args, folder: Path) -> list[str]:
         wav = render_groove(style, bpm, args.seconds_of_music, folder)
         dance = wav.with_suffix(".npz")
         if not (args.reuse and dance.exists()):
-            cmd = [args.pamd, "generate", str(wav), "-o", str(dance), "--seed", str(args.seed)]
+            cmd = [args.pamd, "generate", str(wav), "-o", str(dance), "--force", "--seed", str(args.seed)]
             if args.threads:
                 cmd += ["--threads", str(args.threads)]
             _run(cmd)

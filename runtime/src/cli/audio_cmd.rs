@@ -1,5 +1,6 @@
 //! `pamd audio`: list input devices, describe audio files, record the live path to a file.
 
+use super::out_file::OutFile;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -51,6 +52,9 @@ enum AudioCommand {
         /// Output WAV file (mono, 32-bit float).
         #[arg(long, short)]
         output: PathBuf,
+        /// Replace the output if it exists.
+        #[arg(long)]
+        force: bool,
     },
 }
 
@@ -66,7 +70,12 @@ pub fn run(args: AudioArgs) -> anyhow::Result<()> {
             rate,
             grace,
             output,
-        } => record(device.as_deref(), file, seconds, rate, grace, &output),
+            force,
+        } => {
+            let inputs: Vec<&std::path::Path> = file.as_deref().into_iter().collect();
+            let target = OutFile::check(&output, &inputs, force)?;
+            record(device.as_deref(), file, seconds, rate, grace, target)
+        }
     }
 }
 
@@ -166,8 +175,9 @@ fn record(
     seconds: f64,
     rate: u32,
     grace: f64,
-    output: &std::path::Path,
+    target: OutFile,
 ) -> anyhow::Result<()> {
+    let output = target.path().to_path_buf();
     if !(seconds.is_finite() && seconds > 0.0) {
         bail!("--seconds must be a positive number of seconds, got {seconds}");
     }
@@ -216,8 +226,9 @@ fn record(
         bail!("input '{}' lost: {why}", live.source_name());
     }
     samples.truncate(wanted);
-    write_wav(output, rate, 1, WavFormat::Float32, &samples)
+    write_wav(target.partial(), rate, 1, WavFormat::Float32, &samples)
         .with_context(|| format!("writing {}", output.display()))?;
+    target.commit()?;
     eprintln!(
         "wrote {} samples ({:.3} s at {rate} Hz) to {}; {} input samples dropped",
         samples.len(),

@@ -1,5 +1,6 @@
 //! `pamd calibrate`: measure a robot's zero offsets and ranges by hand, on the terminal.
 
+use super::out_file::OutFile;
 use crate::bus::serial::{LATENCY_ADVICE, SerialTransport};
 use crate::robot::calibrate::{
     CalibrationError, CalibrationOptions, Operator, SweepRange, calibrate,
@@ -117,12 +118,12 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("{}.calibrated.toml", robot.name)));
-    if out.exists() && !args.force {
-        bail!(
-            "{} exists: pass --force to overwrite it, or --out another file",
-            out.display()
-        );
-    }
+    let robot_file = source.path.clone();
+    let target = OutFile::check(
+        &out,
+        &robot_file.as_deref().into_iter().collect::<Vec<_>>(),
+        args.force,
+    )?;
     let baud = args.baud.unwrap_or(robot.baud);
     let transport = SerialTransport::open(&args.port, baud)
         .with_context(|| format!("cannot open serial port {} at {baud} baud", args.port))?;
@@ -140,7 +141,9 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     );
     let result = calibrate(&robot, &source, &mut bus, &mut Terminal::new(), &options)
         .context("calibration")?;
-    std::fs::write(&out, &result.toml).with_context(|| format!("writing {}", out.display()))?;
+    std::fs::write(target.partial(), &result.toml)
+        .with_context(|| format!("writing {}", out.display()))?;
+    target.commit()?;
     println!();
     for j in &result.joints {
         println!(

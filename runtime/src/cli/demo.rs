@@ -7,6 +7,7 @@
 //! true beats of what the robot did (its servos' read-back) and of the generated dance, and
 //! goals outside the joint limits.
 
+use super::out_file::OutFile;
 use super::output::{Output, run_player};
 use crate::audio::groove::Groove;
 use crate::audio::live::LiveAudio;
@@ -35,7 +36,7 @@ pub struct DemoArgs {
     /// Robot to dance (a shipped name or a robot file).
     #[arg(long, default_value = "op3")]
     robot: String,
-    /// Where to write the picture of the dance.
+    /// Where to write the picture of the dance (replaced on every run).
     #[arg(short, long, default_value = "pamd-demo.png")]
     output: PathBuf,
 }
@@ -49,6 +50,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
             args.bars
         );
     }
+    let picture = OutFile::check(&args.output, &[], true)?;
     let robot = crate::robot::load(&args.robot)
         .with_context(|| format!("loading robot '{}'", args.robot))?;
     let groove = Groove {
@@ -171,8 +173,9 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         &trajectory,
         beats.clone(),
     );
-    crate::render::png(&scene, &args.output)
+    crate::render::png(&scene, picture.partial())
         .with_context(|| format!("writing {}", args.output.display()))?;
+    picture.commit()?;
 
     println!(
         "tempo found     {} (true {} BPM)",

@@ -5,6 +5,7 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
+use super::out_file::OutFile;
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 
@@ -32,6 +33,9 @@ pub struct FeaturesArgs {
     /// Output format (default: from the output's extension, else npy).
     #[arg(long, value_enum)]
     format: Option<Format>,
+    /// Replace the output if it exists.
+    #[arg(long)]
+    force: bool,
 }
 
 /// `pamd beats` arguments.
@@ -73,6 +77,7 @@ pub fn run_features(args: FeaturesArgs) -> anyhow::Result<()> {
             Some(e) if e.eq_ignore_ascii_case("csv") => Format::Csv,
             _ => Format::Npy,
         });
+    let target = OutFile::check(&args.output, &[&args.song], args.force)?;
     let samples = load(&args.song)?;
     eprintln!("extracting features ...");
     let start = std::time::Instant::now();
@@ -86,8 +91,8 @@ pub fn run_features(args: FeaturesArgs) -> anyhow::Result<()> {
         feats.events(features::PEAK.start).len(),
         feats.events(features::BEAT.start).len()
     );
-    let file = File::create(&args.output)
-        .with_context(|| format!("creating {}", args.output.display()))?;
+    let file = File::create(target.partial())
+        .with_context(|| format!("creating {}", target.partial().display()))?;
     let mut out = BufWriter::new(file);
     match format {
         Format::Npy => crate::npy::write_f32(
@@ -99,6 +104,8 @@ pub fn run_features(args: FeaturesArgs) -> anyhow::Result<()> {
     }
     .and_then(|()| out.flush())
     .with_context(|| format!("writing {}", args.output.display()))?;
+    drop(out);
+    target.commit()?;
     eprintln!("wrote {}", args.output.display());
     Ok(())
 }

@@ -1,6 +1,7 @@
 //! `pamd generate`: a dance for a whole song, offline, written as the project's `.npz`
 //! (so `pamd play` and `pamd render` take it).
 
+use super::out_file::OutFile;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
@@ -24,6 +25,9 @@ pub struct GenerateArgs {
     /// Where to write the dance (`.npz`, or `.bvh`).
     #[arg(short, long)]
     output: PathBuf,
+    /// Replace the output if it exists.
+    #[arg(long)]
+    force: bool,
     /// DDIM steps (default: the manifest's).
     #[arg(long)]
     steps: Option<usize>,
@@ -82,6 +86,7 @@ pub struct GenerateArgs {
 
 /// Runs `pamd generate`.
 pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
+    let target = OutFile::check(&args.output, &[&args.song], args.force)?;
     let dir = args.model.clone().unwrap_or_else(default_dir);
     if let Some(l) = args.length
         && !(l.is_finite() && l > 0.0)
@@ -189,8 +194,9 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         );
     }
     let motion = &dance.motion;
-    crate::motion::io::save(&args.output, motion)
+    crate::motion::io::save(target.partial(), motion)
         .with_context(|| format!("writing {}", args.output.display()))?;
+    target.commit()?;
     let t = dance.times;
     let seconds = motion.len() as f64 / motion.fps.get();
     eprintln!(

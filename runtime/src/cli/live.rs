@@ -1,5 +1,6 @@
 //! `pamd live`: hear music, dance to it, now.
 
+use super::out_file::OutFile;
 use super::output::{Output, run_player};
 use crate::audio::capture::CaptureSource;
 use crate::audio::file_source::{FileSource, PlaybackOptions};
@@ -78,6 +79,9 @@ pub struct LiveArgs {
     /// Write what the servos were sent and where they were to this .npz.
     #[arg(long)]
     record: Option<PathBuf>,
+    /// Replace the --record file if it exists.
+    #[arg(long)]
+    force: bool,
     /// Output loop rate, Hz.
     #[arg(long, default_value_t = 100.0)]
     rate: f64,
@@ -166,6 +170,8 @@ fn source(args: &LiveArgs, clock: Arc<dyn Clock>) -> anyhow::Result<Box<dyn Audi
 
 /// Run `pamd live` with the model (`--model`, or the shipped one) making the dance.
 pub fn run(args: LiveArgs) -> anyhow::Result<()> {
+    // Found before the model loads; run_with holds it for the run.
+    drop(record_target(&args)?);
     let dir = args.model.clone().unwrap_or_else(crate::model::default_dir);
     let threads = super::model_threads(args.threads)?;
     let mut windows = crate::live::model_windows::ModelWindows::load(&dir, threads, args.seed)
@@ -205,6 +211,7 @@ pub fn run_with(
     generator: Box<dyn WindowGenerator>,
     monitor: Option<PlausibilityMonitor>,
 ) -> anyhow::Result<()> {
+    let record_to = record_target(&args)?;
     let threshold = monitor.as_ref().map(|m| m.threshold());
     if !(crate::live::MIN_DELAY_S..=crate::live::MAX_DELAY_S).contains(&args.delay) {
         bail!(
@@ -301,13 +308,15 @@ pub fn run_with(
     if let (Some(rec), Some(s)) = (&mut recording, frame_at_start) {
         rec.set_music_at_dance_start(s);
     }
-    if let (Some(path), Some(rec)) = (&args.record, &recording) {
+    if let (Some(target), Some(rec)) = (record_to, &recording) {
         let source = args
             .input
             .as_ref()
             .map_or_else(|| "live input".to_string(), |p| p.display().to_string());
-        rec.save(path, &robot, args.rate, &source)
+        let path = target.path().to_path_buf();
+        rec.save(target.partial(), &robot, args.rate, &source)
             .with_context(|| format!("writing {}", path.display()))?;
+        target.commit()?;
         eprintln!("recorded {} ticks to {}", rec.len(), path.display());
     }
     if let Some(line) = super::output::bus_summary(&report) {
@@ -319,4 +328,14 @@ pub fn run_with(
         }
         (ended, _) => super::output::ending(ended),
     }
+}
+
+/// The `--record` file, checked against the command's inputs.
+fn record_target(args: &LiveArgs) -> anyhow::Result<Option<OutFile>> {
+    let mut inputs = vec![std::path::Path::new(&args.robot)];
+    inputs.extend(args.input.as_deref());
+    args.record
+        .as_deref()
+        .map(|p| OutFile::check(p, &inputs, args.force))
+        .transpose()
 }

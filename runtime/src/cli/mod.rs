@@ -10,6 +10,7 @@ mod generate;
 mod ids;
 mod live;
 mod motion_cmd;
+mod out_file;
 mod output;
 mod play;
 mod render;

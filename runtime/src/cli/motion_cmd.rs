@@ -1,5 +1,6 @@
 //! `pamd motion`: look into dance files and convert them to the project's own file or BVH.
 
+use super::out_file::OutFile;
 use std::path::PathBuf;
 
 use anyhow::Context;
@@ -38,6 +39,9 @@ enum MotionCommand {
         /// Keep the longest run of finite frames instead of failing on NaN.
         #[arg(long)]
         trim_non_finite: bool,
+        /// Replace the output if it exists.
+        #[arg(long)]
+        force: bool,
     },
 }
 
@@ -63,7 +67,9 @@ pub fn run(args: MotionArgs) -> anyhow::Result<()> {
             output,
             fps,
             trim_non_finite,
+            force,
         } => {
+            let target = OutFile::check(&output, &[&input], force)?;
             let m = load(&input, &LoadOptions { trim_non_finite })
                 .with_context(|| format!("reading {}", input.display()))?;
             let fps = Fps::new(fps)?;
@@ -71,7 +77,9 @@ pub fn run(args: MotionArgs) -> anyhow::Result<()> {
             out.meta.generator.get_or_insert_with(|| {
                 format!("pamd {} motion convert", env!("CARGO_PKG_VERSION"))
             });
-            save(&output, &out).with_context(|| format!("writing {}", output.display()))?;
+            save(target.partial(), &out)
+                .with_context(|| format!("writing {}", output.display()))?;
+            target.commit()?;
             println!(
                 "{}: {} frames at {} -> {}: {} frames at {}",
                 input.display(),

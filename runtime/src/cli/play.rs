@@ -1,16 +1,17 @@
 //! `pamd play`: replay a dance file on a robot, real or simulated.
 
+use super::out_file::OutFile;
 use super::output::{Output, bus_summary, run_player};
 use crate::motion::io::{LoadOptions, load};
 use crate::motion::{Fps, resample};
 use crate::playback::Hooks;
-use crate::playback::music::Music;
+use crate::playback::music::{Music, MusicError};
 use crate::playback::{PlayConfig, PlayReport, Player, Recording};
 use crate::retarget::{LegMode, Options, Retargeter, RobotTrajectory};
 use crate::robot::Robot;
 use anyhow::{Context, bail};
 use clap::Args;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
@@ -54,6 +55,9 @@ pub struct PlayArgs {
     /// Write what the servos were sent and where they were to this .npz.
     #[arg(long)]
     record: Option<PathBuf>,
+    /// Replace the --record file if it exists.
+    #[arg(long)]
+    force: bool,
     /// Keep the longest finite stretch of a file with NaN frames instead of refusing it.
     #[arg(long)]
     trim_non_finite: bool,
@@ -71,6 +75,13 @@ pub fn run(args: PlayArgs) -> anyhow::Result<()> {
     if args.fast && !args.sim {
         bail!("--fast runs on simulated time and needs --sim; a real bus plays in real time");
     }
+    let mut inputs = vec![args.file.as_path(), Path::new(&args.robot)];
+    inputs.extend(args.music.as_deref());
+    let record_to = args
+        .record
+        .as_deref()
+        .map(|p| OutFile::check(p, &inputs, args.force))
+        .transpose()?;
     let robot = crate::robot::load(&args.robot)
         .with_context(|| format!("loading robot '{}'", args.robot))?;
     let mut trajectory = retarget_file(&args, &robot)?;
@@ -104,6 +115,9 @@ pub fn run(args: PlayArgs) -> anyhow::Result<()> {
     let music = match &args.music {
         Some(path) => match Music::open(path) {
             Ok(m) => Some(m),
+            Err(MusicError::Audio(e)) => {
+                return Err(e).with_context(|| format!("--music {}", path.display()));
+            }
             Err(e) => {
                 eprintln!("warning: {}: {e:#}; dancing without sound", path.display());
                 None
@@ -129,9 +143,16 @@ pub fn run(args: PlayArgs) -> anyhow::Result<()> {
         m.stop();
     }
     print_report(&report, args.rate);
-    if let (Some(path), Some(rec)) = (&args.record, &recording) {
-        rec.save(path, &robot, args.rate, &args.file.display().to_string())
-            .with_context(|| format!("writing the recording {}", path.display()))?;
+    if let (Some(target), Some(rec)) = (record_to, &recording) {
+        let path = target.path().to_path_buf();
+        rec.save(
+            target.partial(),
+            &robot,
+            args.rate,
+            &args.file.display().to_string(),
+        )
+        .with_context(|| format!("writing the recording {}", path.display()))?;
+        target.commit()?;
         eprintln!("recorded {} ticks to {}", rec.len(), path.display());
     }
     super::output::ending(&report.ended)

@@ -1,5 +1,6 @@
 //! `pamd render`: a dance and its robot as pictures (PNG sheet, GIF, HTML) or as BVH.
 
+use super::out_file::OutFile;
 use crate::motion::io::save;
 use crate::motion::{Fps, Motion, fk, resample};
 use crate::render::{Format, GifOptions, JointSeries, RobotFigure, Scene, format_from_path};
@@ -45,15 +46,22 @@ pub struct RenderArgs {
     /// Keep the longest finite stretch of a file with NaN frames instead of refusing it.
     #[arg(long)]
     trim_non_finite: bool,
+    /// Replace the output if it exists.
+    #[arg(long)]
+    force: bool,
 }
 
 /// Run `pamd render`.
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let format = format_from_path(&args.output)?;
+    let mut inputs = vec![args.file.as_path()];
+    inputs.extend(args.music.as_deref());
+    let target = OutFile::check(&args.output, &inputs, args.force)?;
     let motion = super::play::load_excerpt(&args.file, args.trim_non_finite, args.seconds)?;
     if format == Format::Bvh {
-        save(&args.output, &motion)
+        save(target.partial(), &motion)
             .with_context(|| format!("writing {}", args.output.display()))?;
+        target.commit()?;
         eprintln!(
             "wrote {} frames to {}",
             motion.poses.len(),
@@ -86,19 +94,20 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     );
     let scene = scene(title, &motion, &robot, &trajectory, beats_s);
     match format {
-        Format::Png => crate::render::png(&scene, &args.output)?,
+        Format::Png => crate::render::png(&scene, target.partial())?,
         Format::Gif => crate::render::gif(
             &scene,
-            &args.output,
+            target.partial(),
             GifOptions {
                 fps: args.gif_fps,
                 width: args.width,
                 max_seconds: None,
             },
         )?,
-        Format::Html => crate::render::html(&scene, &args.output)?,
+        Format::Html => crate::render::html(&scene, target.partial())?,
         Format::Bvh => unreachable!("handled above"),
     }
+    target.commit()?;
     eprintln!("wrote {}", args.output.display());
     Ok(())
 }

@@ -1,13 +1,14 @@
 //! `pamd sim-bus`: simulated servos on a pseudo-terminal.
 
 use super::ids::{IdList, parse_id_list};
+use super::out_file::OutFile;
 use crate::bus::sim::{Faults, SimBus, pty::PtyServer};
 use anyhow::{Context, bail};
 use bridge::Protocol;
 use bridge::control_table::{ServoModel, model_by_name, names};
 use clap::Args;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
@@ -45,12 +46,17 @@ pub struct SimBusArgs {
     /// Return delay of every servo in microseconds (default: the model's factory value).
     #[arg(long)]
     return_delay_us: Option<u32>,
-    /// Also make the device reachable at this path (a symlink, e.g. /tmp/ttyDXL).
+    /// Also make the device reachable at this path (a symlink, e.g. /tmp/ttyDXL); an
+    /// existing path is refused, an existing symlink replaced only with --force.
     #[arg(long)]
     link: Option<PathBuf>,
-    /// Append every goal received to this CSV file (time_s,id,goal,accepted).
+    /// Write every goal received to this CSV file (time_s,id,goal,accepted), under a
+    /// partial name until the server stops.
     #[arg(long)]
     record: Option<PathBuf>,
+    /// Replace an existing --record file or --link symlink.
+    #[arg(long)]
+    force: bool,
     /// Fault: probability that any reply is dropped.
     #[arg(long, default_value_t = 0.0)]
     drop_rate: f64,
@@ -162,17 +168,27 @@ pub fn run(args: SimBusArgs) -> anyhow::Result<()> {
         bail!("pass --pty: the simulated bus is served on a pseudo-terminal");
     }
     let (bus, what) = build(&args)?;
+    let target = args
+        .record
+        .as_deref()
+        .map(|p| OutFile::check(p, &[], args.force))
+        .transpose()?;
+    if let Some(link) = &args.link {
+        check_link(link, args.force)?;
+    }
     let mut server = PtyServer::open(bus).context("cannot open a pseudo-terminal")?;
     let path = server.path().to_path_buf();
     if let Some(link) = &args.link {
-        let _ = std::fs::remove_file(link);
+        if args.force {
+            let _ = std::fs::remove_file(link);
+        }
         std::os::unix::fs::symlink(&path, link)
             .with_context(|| format!("cannot create the link {}", link.display()))?;
     }
-    let mut record = match &args.record {
-        Some(p) => {
-            let mut f = std::fs::File::create(p)
-                .with_context(|| format!("cannot create {}", p.display()))?;
+    let mut record = match &target {
+        Some(t) => {
+            let mut f = std::fs::File::create(t.partial())
+                .with_context(|| format!("cannot create {}", t.partial().display()))?;
             writeln!(f, "time_s,id,goal,accepted")?;
             Some(f)
         }
@@ -213,12 +229,39 @@ pub fn run(args: SimBusArgs) -> anyhow::Result<()> {
             write_error = Some(e);
         }
     })?;
+    if let Some(link) = &args.link {
+        remove_own_link(link, &path);
+    }
     if let Some(e) = write_error {
         return Err(e).context("writing the goal record");
     }
-    if let Some(link) = &args.link {
-        let _ = std::fs::remove_file(link);
+    drop(record);
+    if let Some(t) = target {
+        t.commit()?;
     }
     eprintln!("stopped");
     Ok(())
+}
+
+/// `--link` may name a new path, or (with `force`) an existing symlink; never a file.
+fn check_link(link: &Path, force: bool) -> anyhow::Result<()> {
+    match std::fs::symlink_metadata(link) {
+        Err(_) => Ok(()),
+        Ok(m) if m.file_type().is_symlink() && force => Ok(()),
+        Ok(m) if m.file_type().is_symlink() => bail!(
+            "--link {} exists (a symlink); pass --force to replace it",
+            link.display()
+        ),
+        Ok(_) => bail!(
+            "--link {} exists and is not a symlink; refusing to replace it",
+            link.display()
+        ),
+    }
+}
+
+/// Remove the `--link` symlink if it still points at this server's pty.
+fn remove_own_link(link: &Path, pty: &Path) {
+    if std::fs::read_link(link).is_ok_and(|target| target == pty) {
+        let _ = std::fs::remove_file(link);
+    }
 }

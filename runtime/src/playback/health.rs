@@ -75,6 +75,28 @@ pub enum Fault {
         /// The error, named.
         what: String,
     },
+    /// A servo came near its temperature shutdown.
+    Hot {
+        /// The servo.
+        id: ServoId,
+        /// Its joint.
+        joint: String,
+        /// What it read, °C.
+        celsius: i32,
+        /// Its limit, °C.
+        limit_c: i32,
+    },
+    /// The supply sagged to the servos' cut-off.
+    LowVoltage {
+        /// The servo that read it.
+        id: ServoId,
+        /// Its joint.
+        joint: String,
+        /// What it read, volts.
+        volts: f64,
+        /// Its minimum input voltage, volts.
+        cutoff_v: f64,
+    },
     /// A joint stayed far from its goal.
     Tracking {
         /// The servo.
@@ -112,6 +134,24 @@ impl fmt::Display for Fault {
             Fault::Hardware { id, joint, what } => {
                 write!(f, "servo {id} ({joint}) reported a hardware error: {what}")
             }
+            Fault::Hot {
+                id,
+                joint,
+                celsius,
+                limit_c,
+            } => write!(
+                f,
+                "servo {id} ({joint}) is at {celsius} °C, near its {limit_c} °C shutdown: let it cool before dancing on"
+            ),
+            Fault::LowVoltage {
+                id,
+                joint,
+                volts,
+                cutoff_v,
+            } => write!(
+                f,
+                "servo {id} ({joint}) reads {volts:.1} V, near its {cutoff_v:.1} V cut-off: charge or replace the battery"
+            ),
             Fault::Tracking {
                 id,
                 joint,

@@ -11,6 +11,7 @@ pub mod record;
 pub mod resident;
 pub mod stats;
 pub mod targets;
+pub mod vitals;
 
 pub use health::{Fault, HealthLimits};
 pub use loop_clock::{LoopClock, SimWallClock, VirtualClock, WallClock};

@@ -48,6 +48,8 @@ impl std::fmt::Debug for Music {
 impl Music {
     /// Decode `path` at the default output device's rate and open a paused stream.
     pub fn open(path: &Path) -> Result<Self, MusicError> {
+        // A file that cannot be played is the file's fault, whatever the sound card.
+        crate::audio::decode::probe(path)?;
         let host = cpal::default_host();
         let device = host
             .default_output_device()

@@ -16,6 +16,7 @@ pub use super::record::Phase;
 use super::record::Recording;
 use super::stats::{Samples, Summary, micros};
 use super::targets::{Target, Targets};
+use super::vitals::{Vitals, read_vitals};
 use crate::bus::registers::describe_hardware;
 use crate::bus::{BusError, Goal, Reading, ServoBus, ServoId, Ticks};
 use crate::robot::Robot;
@@ -284,6 +285,7 @@ pub struct Player<'r> {
     watching: bool,
     pace: ReadPace,
     health: Option<Health>,
+    vitals: Option<Vitals>,
     progress: Arc<LoopProgress>,
     write_failures_in_row: u32,
     wake: Samples,
@@ -324,6 +326,7 @@ impl<'r> Player<'r> {
             watching: true,
             pace: ReadPace::new(100.0),
             health: None,
+            vitals: None,
             progress: Arc::new(LoopProgress::default()),
             write_failures_in_row: 0,
             wake: Samples::with_capacity(expected_ticks),
@@ -396,6 +399,8 @@ impl<'r> Player<'r> {
             self.limiters[i] = joint.rate_limiter(Radians(here[i]));
             self.goals[i].position = joint.to_ticks(Radians(here[i]));
         }
+        let models: Vec<_> = self.robot.joints.iter().map(|j| (j.id, j.model)).collect();
+        self.vitals = Some(Vitals::new(bus, &models, Duration::ZERO));
         bus.write_goals(&self.goals)
             .map_err(|source| PlayError::Bus {
                 what: "holding present positions",
@@ -636,6 +641,11 @@ impl<'r> Player<'r> {
             self.readings.fill(Reading::Missing);
         }
 
+        // On a slow bus, only on ticks that did not read positions back.
+        if result.is_ok() && self.watching && (!read || self.pace.every() == 1) {
+            result = self.check_vitals(io);
+        }
+
         let spent = io.clock.now(io.bus).saturating_sub(woke);
         self.bus_time.push(micros(spent));
         if spent > self.period {
@@ -645,6 +655,23 @@ impl<'r> Player<'r> {
             rec.push(woke, phase, &self.goals, &self.readings);
         }
         result
+    }
+
+    /// Read the next servo's temperature and voltage when its turn has come.
+    fn check_vitals<B: ServoBus, C: LoopClock<B>>(
+        &mut self,
+        io: &mut Io<'_, B, C>,
+    ) -> Result<(), Fault> {
+        let now = io.clock.now(io.bus);
+        let Some(vitals) = self.vitals.as_mut() else {
+            return Ok(());
+        };
+        let Some(i) = vitals.due(now) else {
+            return Ok(());
+        };
+        let joint = &self.robot.joints[i];
+        let (celsius, decivolts) = read_vitals(io.bus, joint.id, joint.model);
+        vitals.observe(i, joint.id, &joint.name, celsius, decivolts)
     }
 
     /// Check this tick's readings: tracking statistics, then every fault rule.

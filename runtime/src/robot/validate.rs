@@ -32,6 +32,19 @@ struct Collector<'a> {
 }
 
 impl Collector<'_> {
+    /// A number as the file wrote it where the f32 it was read into cannot show it (1e300
+    /// reads as inf).
+    fn shown(&self, at: &Spanned<f32>) -> String {
+        let v = *at.get_ref();
+        let span = at.span();
+        match self.text.get(span.clone()) {
+            Some(written) if !v.is_finite() && !written.trim().is_empty() => {
+                written.trim().to_string()
+            }
+            _ => v.to_string(),
+        }
+    }
+
     fn push<T>(&mut self, at: &Spanned<T>, joint: Option<&str>, field: &str, message: String) {
         let span = at.span();
         // Defaulted values carry an empty span at 0: no line to point at.
@@ -104,22 +117,24 @@ pub(crate) fn validate(file: RobotFile, text: &str, origin: &str) -> Result<Robo
     for (key, value) in file.kinematics.fields() {
         let v = *value.get_ref();
         if !(v.is_finite() && v > 0.0 && v <= MAX_SEGMENT_M) {
+            let shown = c.shown(value);
             c.push(
                 value,
                 None,
                 &format!("kinematics.{key}"),
-                format!("{v} is not a length in metres in (0, {MAX_SEGMENT_M}]"),
+                format!("{shown} is not a length in metres in (0, {MAX_SEGMENT_M}]"),
             );
         }
     }
     for (key, value) in file.envelope.iter().flat_map(|e| e.fields()) {
         let v = *value.get_ref();
         if !(v.is_finite() && v > 0.0 && v <= MAX_SEGMENT_M) {
+            let shown = c.shown(value);
             c.push(
                 value,
                 None,
                 &format!("envelope.{key}"),
-                format!("{v} is not a length in metres in (0, {MAX_SEGMENT_M}]"),
+                format!("{shown} is not a length in metres in (0, {MAX_SEGMENT_M}]"),
             );
         }
     }
@@ -322,11 +337,12 @@ fn check_joint(c: &mut Collector<'_>, j: &JointEntry, protocol: Option<Protocol>
     let finite = |c: &mut Collector<'_>, v: &Spanned<f32>, field: &str| -> bool {
         let ok = v.get_ref().is_finite();
         if !ok {
+            let shown = c.shown(v);
             c.push(
                 v,
                 who,
                 field,
-                format!("{} is not a finite number", v.get_ref()),
+                format!("{shown} is out of range (a finite f32 number)"),
             );
         }
         ok
@@ -390,11 +406,12 @@ fn check_joint(c: &mut Collector<'_>, j: &JointEntry, protocol: Option<Protocol>
 
     let velocity = *j.max_velocity_dps.get_ref();
     if !(velocity.is_finite() && velocity > 0.0) {
+        let shown = c.shown(&j.max_velocity_dps);
         c.push(
             &j.max_velocity_dps,
             who,
             "max_velocity_dps",
-            format!("{velocity} is not a positive speed"),
+            format!("{shown} is not a positive speed"),
         );
     } else if let Some(m) = model {
         let rated = DegreesPerSecond::from_rpm(m.max_speed_rpm).0;

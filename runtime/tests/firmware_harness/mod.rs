@@ -47,15 +47,33 @@ impl VirtualTime {
     }
 }
 
-/// The firmware's clock.
+/// The firmware's clock: the virtual clock seen through a crystal `ppm` fast (negative:
+/// slow), as an MCU's drifts from the host's.
 #[derive(Debug)]
-pub struct SimTimer(pub VirtualTime);
+pub struct SimTimer {
+    /// The host's time.
+    pub time: VirtualTime,
+    /// How fast the MCU's clock runs against the host's, parts per million.
+    pub ppm: f64,
+}
+
+impl SimTimer {
+    /// The MCU's reading at host time `host_us`.
+    pub fn device_us(&self, host_us: u64) -> u64 {
+        (host_us as f64 * (1.0 + self.ppm * 1e-6)) as u64
+    }
+
+    /// The host time at which the MCU reads `device_us`.
+    pub fn host_us(&self, device_us: u64) -> u64 {
+        (device_us as f64 / (1.0 + self.ppm * 1e-6)).ceil() as u64
+    }
+}
 
 impl Monotonic for SimTimer {
     fn now(&mut self) -> Micros {
-        let t = self.0.us() + TIMER_READ_US;
-        self.0.set_us(t);
-        Micros(t)
+        let t = self.time.us() + TIMER_READ_US;
+        self.time.set_us(t);
+        Micros(self.device_us(t))
     }
 }
 
@@ -263,6 +281,7 @@ pub struct FilPort {
     pub wire: Rc<RefCell<Wire>>,
     pipe: Rc<RefCell<Pipe>>,
     time: VirtualTime,
+    ppm: f64,
     spy: FrameDecoder,
     /// Every message the host sent, decoded back.
     pub sent: Vec<SentFrame>,
@@ -291,6 +310,11 @@ impl Wire {
 impl FilPort {
     /// Firmware driving `bus`, the clock at zero.
     pub fn new(bus: SimBus) -> Self {
+        Self::drifting(bus, 0.0)
+    }
+
+    /// [`FilPort::new`] with the MCU's clock `ppm` fast against the host's.
+    pub fn drifting(bus: SimBus, ppm: f64) -> Self {
         let time = VirtualTime::default();
         let wire = Wire::new(bus, time.clone());
         let pipe = Rc::new(RefCell::new(Pipe::default()));
@@ -300,13 +324,17 @@ impl FilPort {
                 SimServoUart(Rc::clone(&wire)),
                 SimDirection(Rc::clone(&wire)),
             ),
-            SimTimer(time.clone()),
+            SimTimer {
+                time: time.clone(),
+                ppm,
+            },
         );
         FilPort {
             firmware,
             wire,
             pipe,
             time,
+            ppm,
             spy: FrameDecoder::new(),
             sent: Vec::new(),
             bytes_sent: 0,
@@ -331,7 +359,11 @@ impl FilPort {
             if now >= until_us {
                 return;
             }
-            let next = self.firmware.next_tick().0.max(now + 1);
+            let timer = SimTimer {
+                time: self.time.clone(),
+                ppm: self.ppm,
+            };
+            let next = timer.host_us(self.firmware.next_tick().0).max(now + 1);
             // Wake at the next tick or sooner when host bytes are waiting.
             let wake = if self.pipe.borrow().to_device.is_empty() {
                 next.min(until_us)

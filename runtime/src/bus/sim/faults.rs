@@ -1,5 +1,5 @@
 //! Faults a simulated servo can be told to show: lost or damaged replies, late replies,
-//! vanishing from the bus, an overload, a jammed horn.
+//! vanishing from the bus, an overload, a jammed horn, heat, a sagging supply.
 
 use std::time::Duration;
 
@@ -22,6 +22,10 @@ pub struct Faults {
     pub overload: bool,
     /// The servo is jammed: it answers as usual but its horn does not move.
     pub stuck: bool,
+    /// The servo reads this temperature, °C, instead of a cool one.
+    pub temperature_c: Option<i32>,
+    /// The servo reads this input voltage, 0.1 V, instead of its nominal one.
+    pub voltage_dv: Option<i32>,
 }
 
 /// What to do with one reply.

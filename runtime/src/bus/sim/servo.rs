@@ -340,8 +340,14 @@ impl SimServo {
             Protocol::Dxl2 | Protocol::Dxl1 => 120,
             Protocol::Sts | Protocol::Scs => 74,
         };
-        self.set(names::PRESENT_VOLTAGE, volts);
-        self.set(names::PRESENT_TEMPERATURE, 32);
+        self.set(
+            names::PRESENT_VOLTAGE,
+            self.faults.voltage_dv.unwrap_or(volts),
+        );
+        self.set(
+            names::PRESENT_TEMPERATURE,
+            self.faults.temperature_c.unwrap_or(32),
+        );
         if self.faults.overload {
             self.set(names::HARDWARE_ERROR_STATUS, 0x20);
         }

@@ -12,7 +12,7 @@ use std::io::Read;
 use std::path::Path;
 use std::time::Duration;
 
-use super::limits::{MAX_ABS_SAMPLE, SUPPORTED_RATES_HZ};
+use super::limits::{MAX_ABS_SAMPLE, SUPPORTED_CHANNELS, SUPPORTED_RATES_HZ};
 use symphonia::core::audio::{AudioBufferRef, SampleBuffer};
 use symphonia::core::codecs::{CODEC_TYPE_NULL, CodecType, DecoderOptions};
 use symphonia::core::errors::Error as SymError;
@@ -460,9 +460,22 @@ fn open(path: &Path) -> Result<Opened, AudioError> {
         source,
     })?;
     let magic = &head[..got];
-    // Before symphonia reads the header: its WAV reader panics on a stated rate of 0.
+    // Before symphonia reads the header: its WAV reader panics on a stated rate of 0 and on
+    // more channels than a channel mask holds.
     if let Some(rate) = wav_stated_rate(magic) {
         check_rate(path, rate, "the fmt chunk's ")?;
+    }
+    if let Some(channels) = wav_stated_channels(magic)
+        && !SUPPORTED_CHANNELS.contains(&channels)
+    {
+        return Err(AudioError::BadParameters {
+            path: owned(),
+            detail: format!(
+                "the fmt chunk states {channels} channels; pamd reads {} to {}",
+                SUPPORTED_CHANNELS.start(),
+                SUPPORTED_CHANNELS.end()
+            ),
+        });
     }
     let file = File::open(path).map_err(|source| AudioError::Open {
         path: owned(),
@@ -546,6 +559,13 @@ fn wav_fmt_chunk(head: &[u8]) -> Option<&[u8]> {
             .checked_add(size)?
             .checked_add(size & 1)?;
     }
+}
+
+/// The channel count a WAV file's `fmt ` chunk states.
+fn wav_stated_channels(head: &[u8]) -> Option<u16> {
+    Some(u16::from_le_bytes(
+        wav_fmt_chunk(head)?.get(2..4)?.try_into().ok()?,
+    ))
 }
 
 /// The sample rate a WAV file's `fmt ` chunk states.

@@ -93,6 +93,10 @@ fn plays_in_process_and_records_what_was_sent() {
     assert_eq!(dance_ticks, 397);
     let present = r.get("present_rad").unwrap().to_f32();
     assert!(present.iter().all(|v| v.is_finite()));
+    assert!(
+        !temp("sim.partial.npz").exists(),
+        "the partial file was left"
+    );
 }
 
 struct Served(Child, String);
@@ -182,6 +186,46 @@ fn ctrl_c_eases_to_rest_and_turns_torque_off() {
     for (g, j) in last.iter().zip(&robot.joints) {
         assert!((g - j.rest.to_radians().0).abs() < 0.01, "{}: {g}", j.name);
     }
+}
+
+/// `--record` streams to NAME.partial.npz: a run killed outright (no signal handler runs)
+/// still leaves what it recorded up to the last second, readable as a recording.
+#[test]
+fn a_killed_run_leaves_what_it_recorded() {
+    let dance = dance_file();
+    let rec = temp("killed.npz");
+    let partial = temp("killed.partial.npz");
+    let mut child = Command::new(PAMD)
+        .args([
+            "play",
+            dance.to_str().unwrap(),
+            "--robot",
+            "op3",
+            "--sim",
+            "--record",
+            rec.to_str().unwrap(),
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(3500));
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    assert!(
+        !rec.exists(),
+        "a killed run cannot have finished its recording"
+    );
+    let got = pamd::eval::tracking::read_recording(&partial).expect("the partial file reads");
+    // 3.5 s at 100 Hz, less up to a second not yet written.
+    assert!(got.t_s.len() >= 200, "{} rows", got.t_s.len());
+    assert!(got.t_s.windows(2).all(|w| w[1] > w[0]));
+    assert_eq!(got.joints, 20);
+    assert_eq!(got.robot.as_deref(), Some("op3"));
+    assert!(got.goal_rad.iter().all(|g| g.is_finite()));
+    let (ok, out, err) = run(&["eval", partial.to_str().unwrap(), "--record"]);
+    assert!(ok, "{err}");
+    assert!(!out.is_empty());
 }
 
 #[test]

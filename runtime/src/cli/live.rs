@@ -1,6 +1,6 @@
 //! `pamd live`: hear music, dance to it, now.
 
-use super::out_file::OutFile;
+use super::out_file::{OutFile, save_recording, stream_recording};
 use super::output::{Output, run_player};
 use crate::audio::capture::CaptureSource;
 use crate::audio::file_source::{FileSource, PlaybackOptions};
@@ -251,10 +251,21 @@ pub fn run_with(
         realtime: args.realtime,
         ..PlayConfig::default()
     };
-    let mut recording = args
-        .record
+    let source = args
+        .input
         .as_ref()
-        .map(|_| Recording::with_capacity(robot.joints.len(), 1800 * args.rate as usize));
+        .map_or_else(|| "live input".to_string(), |p| p.display().to_string());
+    let mut recording = None;
+    let record_to = match record_to {
+        Some(target) => {
+            let rec = recording.insert(Recording::with_capacity(
+                robot.joints.len(),
+                1800 * args.rate as usize,
+            ));
+            Some(stream_recording(rec, target, &robot, args.rate, &source)?)
+        }
+        None => None,
+    };
     let player = Player::new(&robot, 600 * args.rate as usize);
     let status_stop = Arc::new(AtomicBool::new(false));
     let mut pipeline = crate::live::start_monitored(
@@ -308,16 +319,8 @@ pub fn run_with(
     if let (Some(rec), Some(s)) = (&mut recording, frame_at_start) {
         rec.set_music_at_dance_start(s);
     }
-    if let (Some(target), Some(rec)) = (record_to, &recording) {
-        let source = args
-            .input
-            .as_ref()
-            .map_or_else(|| "live input".to_string(), |p| p.display().to_string());
-        let path = target.path().to_path_buf();
-        rec.save(target.partial(), &robot, args.rate, &source)
-            .with_context(|| format!("writing {}", path.display()))?;
-        target.commit()?;
-        eprintln!("recorded {} ticks to {}", rec.len(), path.display());
+    if let (Some(target), Some(rec)) = (record_to, &mut recording) {
+        save_recording(rec, target, &robot, args.rate, &source)?;
     }
     if let Some(line) = super::output::bus_summary(&report) {
         eprintln!("bus: {line}");

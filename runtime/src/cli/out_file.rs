@@ -4,6 +4,8 @@
 //! so a failed or interrupted run neither leaves half a file under the real name nor
 //! destroys the one that was there.
 
+use crate::playback::Recording;
+use crate::robot::Robot;
 use anyhow::{Context, bail};
 use std::fs::{self, File};
 use std::os::unix::fs::MetadataExt;
@@ -16,6 +18,7 @@ pub struct OutFile {
     path: PathBuf,
     partial: PathBuf,
     committed: bool,
+    keep_partial: bool,
 }
 
 impl OutFile {
@@ -37,6 +40,7 @@ impl OutFile {
                     path: path.to_path_buf(),
                     partial: path.to_path_buf(),
                     committed: true,
+                    keep_partial: false,
                 });
             }
             Ok(_) if !force => bail!(
@@ -69,7 +73,15 @@ impl OutFile {
             path: path.to_path_buf(),
             partial,
             committed: false,
+            keep_partial: false,
         })
+    }
+
+    /// Leave the partial file where it is if the command fails before committing: for a
+    /// recording streamed as it runs, what it holds is the record of a run that went wrong.
+    pub fn keeping_partial(mut self) -> Self {
+        self.keep_partial = true;
+        self
     }
 
     /// Where to write: beside the output, with the same extension (writers that pick a
@@ -102,10 +114,46 @@ impl OutFile {
 
 impl Drop for OutFile {
     fn drop(&mut self) {
-        if !self.committed {
+        if !self.committed && !self.keep_partial {
             let _ = fs::remove_file(&self.partial);
         }
     }
+}
+
+/// Start `recording` streaming into `target`'s partial file, which a run that dies leaves
+/// behind with what it recorded up to the last second.
+pub fn stream_recording(
+    recording: &mut Recording,
+    target: OutFile,
+    robot: &Robot,
+    rate_hz: f64,
+    source: &str,
+) -> anyhow::Result<OutFile> {
+    recording
+        .stream_to(target.partial(), robot, rate_hz, source)
+        .with_context(|| format!("starting the recording {}", target.path().display()))?;
+    Ok(target.keeping_partial())
+}
+
+/// End a streamed recording: the whole of it written over the partial file, renamed into
+/// place.
+pub fn save_recording(
+    recording: &mut Recording,
+    target: OutFile,
+    robot: &Robot,
+    rate_hz: f64,
+    source: &str,
+) -> anyhow::Result<()> {
+    let path = target.path().to_path_buf();
+    if let Err(e) = recording.end_stream() {
+        eprintln!("warning: streaming {}: {e}", path.display());
+    }
+    recording
+        .save(target.partial(), robot, rate_hz, source)
+        .with_context(|| format!("writing the recording {}", path.display()))?;
+    target.commit()?;
+    eprintln!("recorded {} ticks to {}", recording.len(), path.display());
+    Ok(())
 }
 
 /// `dir/name.partial.ext` for `dir/name.ext`.

@@ -1,6 +1,6 @@
 //! `pamd play`: replay a dance file on a robot, real or simulated.
 
-use super::out_file::OutFile;
+use super::out_file::{OutFile, save_recording, stream_recording};
 use super::output::{Output, bus_summary, run_player};
 use crate::motion::io::{LoadOptions, load};
 use crate::motion::{Fps, resample};
@@ -108,10 +108,16 @@ pub fn run(args: PlayArgs) -> anyhow::Result<()> {
         .context("installing the SIGTERM handler")?;
 
     let expected_ticks = ((trajectory.duration_s() + 25.0) * args.rate) as usize;
-    let mut recording = args
-        .record
-        .as_ref()
-        .map(|_| Recording::with_capacity(robot.joints.len(), expected_ticks));
+    let source = args.file.display().to_string();
+    let mut recording = None;
+    let record_to = match record_to {
+        Some(target) => {
+            let rec =
+                recording.insert(Recording::with_capacity(robot.joints.len(), expected_ticks));
+            Some(stream_recording(rec, target, &robot, args.rate, &source)?)
+        }
+        None => None,
+    };
     let music = match &args.music {
         Some(path) => match Music::open(path) {
             Ok(m) => Some(m),
@@ -143,17 +149,8 @@ pub fn run(args: PlayArgs) -> anyhow::Result<()> {
         m.stop();
     }
     print_report(&report, args.rate);
-    if let (Some(target), Some(rec)) = (record_to, &recording) {
-        let path = target.path().to_path_buf();
-        rec.save(
-            target.partial(),
-            &robot,
-            args.rate,
-            &args.file.display().to_string(),
-        )
-        .with_context(|| format!("writing the recording {}", path.display()))?;
-        target.commit()?;
-        eprintln!("recorded {} ticks to {}", rec.len(), path.display());
+    if let (Some(target), Some(rec)) = (record_to, &mut recording) {
+        save_recording(rec, target, &robot, args.rate, &source)?;
     }
     super::output::ending(&report.ended)
 }

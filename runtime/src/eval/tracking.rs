@@ -39,9 +39,75 @@ pub struct RobotRecording {
     pub music_at_dance_start_s: f64,
 }
 
-/// Whether an archive is a robot recording rather than a dance.
+/// Prefix of the row members a streaming `--record` appends, `rows_000000.npy` and on.
+pub const ROWS_PREFIX: &str = "rows_";
+
+/// Whether an archive is a robot recording rather than a dance (finished, or the partial
+/// file of a run that was streaming when it died).
 pub fn is_recording(npz: &Npz) -> bool {
-    npz.has("goal_ticks") && npz.has("t")
+    (npz.has("goal_ticks") && npz.has("t")) || !streamed_rows(npz).is_empty()
+}
+
+/// The streamed row members of a partial recording, in order.
+fn streamed_rows(npz: &Npz) -> Vec<String> {
+    let mut names: Vec<String> = npz
+        .names()
+        .into_iter()
+        .filter(|n| n.starts_with(ROWS_PREFIX))
+        .collect();
+    names.sort();
+    names
+}
+
+/// A partial recording's rows (`t`, `phase`, goal ticks, present ticks, goal and present
+/// radians per row) as a recording.
+fn from_streamed_rows(
+    path: &Path,
+    archive: &Npz,
+    names: &[String],
+) -> Result<RobotRecording, EvalError> {
+    let mut rows: Vec<f32> = Vec::new();
+    let mut columns = None;
+    for name in names {
+        let a = archive.get(name)?;
+        let width = match a.shape.as_slice() {
+            [_, w] if *w >= 6 && (w - 2) % 4 == 0 && columns.is_none_or(|c| c == *w) => *w,
+            other => {
+                return Err(field(
+                    path,
+                    name,
+                    "shape (rows, 2 + 4 × joints), the same in every member".into(),
+                    format!("{other:?}"),
+                ));
+            }
+        };
+        columns = Some(width);
+        rows.extend(a.to_f32());
+    }
+    let width = columns.unwrap_or(6);
+    let joints = (width - 2) / 4;
+    let column = |from: usize, len: usize| -> Vec<f32> {
+        rows.chunks_exact(width)
+            .flat_map(|r| r[from..from + len].iter().copied())
+            .collect()
+    };
+    let (robot, joint_names, rate_hz, music_at_dance_start_s) = match archive.get("meta") {
+        Ok(meta) => parse_meta(path, meta.bytes())?,
+        Err(_) => (None, Vec::new(), None, 0.0),
+    };
+    Ok(RobotRecording {
+        path: path.into(),
+        t_s: column(0, 1),
+        phase: column(1, 1).iter().map(|&p| p as u8).collect(),
+        joints,
+        goal_ticks: column(2, joints),
+        goal_rad: column(2 + 2 * joints, joints),
+        present_rad: column(2 + 3 * joints, joints),
+        robot,
+        joint_names,
+        rate_hz,
+        music_at_dance_start_s,
+    })
 }
 
 fn field(path: &Path, name: &str, expected: String, got: String) -> EvalError {
@@ -53,9 +119,14 @@ fn field(path: &Path, name: &str, expected: String, got: String) -> EvalError {
     }
 }
 
-/// Read a recording written by [`crate::playback::Recording::save`].
+/// Read a recording written by [`crate::playback::Recording::save`], or the partial file a
+/// streaming run left ([`crate::playback::record_stream`]).
 pub fn read_recording(path: &Path) -> Result<RobotRecording, EvalError> {
     let archive = npz::read(path)?;
+    let streamed = streamed_rows(&archive);
+    if !archive.has("t") && !streamed.is_empty() {
+        return from_streamed_rows(path, &archive, &streamed);
+    }
     let t = archive.get("t")?;
     if t.shape.len() != 1 {
         return Err(field(

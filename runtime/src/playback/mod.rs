@@ -8,6 +8,7 @@ pub mod player;
 pub mod read_pace;
 pub mod realtime;
 pub mod record;
+pub mod record_stream;
 pub mod resident;
 pub mod stats;
 pub mod targets;

@@ -6,6 +6,7 @@
 //! (present is NaN where the read failed); `goal_rad` and `present_rad` (ticks, joints) in the
 //! joint frame; `ids` (joints,); `meta` UTF-8 JSON bytes: robot, joints, rate, source.
 
+use super::record_stream::RecordStream;
 use crate::bus::{Goal, Reading, Ticks};
 use crate::eval::tracking::RobotRecording;
 use crate::motion::MotionError;
@@ -26,8 +27,9 @@ pub enum Phase {
 }
 
 /// Rows gathered by the output loop; room is reserved up front so recording never
-/// allocates inside a tick (rows beyond the reservation are counted and dropped).
-#[derive(Debug, Clone)]
+/// allocates inside a tick (rows beyond the reservation are counted and dropped). With
+/// [`Recording::stream_to`] the rows also reach the disk while the loop runs.
+#[derive(Debug)]
 pub struct Recording {
     joints: usize,
     capacity: usize,
@@ -37,6 +39,10 @@ pub struct Recording {
     present: Vec<f32>,
     dropped: u64,
     music_at_dance_start_s: f64,
+    stream: Option<RecordStream>,
+    /// Per-joint scratch for the stream's row (no allocation in a tick).
+    present_scratch: Vec<Option<Ticks>>,
+    goal_scratch: Vec<Ticks>,
 }
 
 impl Recording {
@@ -52,6 +58,42 @@ impl Recording {
             present: resident_vec(ticks * joints),
             dropped: 0,
             music_at_dance_start_s: 0.0,
+            stream: None,
+            present_scratch: vec![None; joints],
+            goal_scratch: vec![Ticks(0); joints],
+        }
+    }
+
+    /// Also write every row to `path` as the loop runs (see [`super::record_stream`]): the
+    /// file is a valid `.npz` from now on, its rows at most a second behind. [`Recording::save`]
+    /// later replaces it with the whole recording.
+    pub fn stream_to(
+        &mut self,
+        path: &Path,
+        robot: &Robot,
+        rate_hz: f64,
+        source: &str,
+    ) -> Result<(), MotionError> {
+        use crate::motion::io::npz::{Member, write};
+        let ids: Vec<f32> = robot.joints.iter().map(|jt| f32::from(jt.id.0)).collect();
+        let meta = self.meta(robot, rate_hz, source);
+        write(
+            path,
+            &[
+                ("ids", Member::F32(&[ids.len()], &ids)),
+                ("meta", Member::U8(meta.as_bytes())),
+            ],
+        )?;
+        self.stream = Some(RecordStream::start(path, robot.joints.clone())?);
+        Ok(())
+    }
+
+    /// Stop streaming, once what is queued is on disk; rows the stream dropped (its ring
+    /// full) are in the returned count's shortfall against [`Recording::len`].
+    pub fn end_stream(&mut self) -> Result<u64, MotionError> {
+        match self.stream.take() {
+            Some(stream) => stream.finish(),
+            None => Ok(0),
         }
     }
 
@@ -73,10 +115,25 @@ impl Recording {
     /// Add one tick: the goals sent and what each servo read back (NaN where it gave no
     /// position, or the tick read nothing).
     pub fn push(&mut self, t: Duration, phase: Phase, goals: &[Goal], present: &[Reading]) {
-        if self.t.len() >= self.capacity
-            || goals.len() != self.joints
-            || present.len() != self.joints
-        {
+        if goals.len() != self.joints || present.len() != self.joints {
+            self.dropped += 1;
+            return;
+        }
+        if let Some(stream) = self.stream.as_mut() {
+            for (slot, r) in self.present_scratch.iter_mut().zip(present) {
+                *slot = r.ticks();
+            }
+            for (slot, g) in self.goal_scratch.iter_mut().zip(goals) {
+                *slot = g.position;
+            }
+            stream.push(
+                t.as_secs_f32(),
+                phase as u8,
+                &self.goal_scratch,
+                &self.present_scratch,
+            );
+        }
+        if self.t.len() >= self.capacity {
             self.dropped += 1;
             return;
         }
@@ -108,18 +165,9 @@ impl Recording {
         self.t[i]
     }
 
-    /// Write the recording for `robot` to `path` (.npz).
-    pub fn save(
-        &self,
-        path: &Path,
-        robot: &Robot,
-        rate_hz: f64,
-        source: &str,
-    ) -> Result<(), MotionError> {
-        let n = self.len();
-        let j = self.joints;
-        let ids: Vec<f32> = robot.joints.iter().map(|jt| f32::from(jt.id.0)).collect();
-        let meta = format!(
+    /// The `meta` member: robot, joints, rate, source, dropped rows, music time at the start.
+    fn meta(&self, robot: &Robot, rate_hz: f64, source: &str) -> String {
+        format!(
             "{{\"robot\":{:?},\"joints\":[{}],\"rate_hz\":{rate_hz},\"source\":{:?},\"dropped_rows\":{},\"music_at_dance_start_s\":{}}}",
             robot.name,
             robot
@@ -131,7 +179,21 @@ impl Recording {
             source,
             self.dropped,
             self.music_at_dance_start_s
-        );
+        )
+    }
+
+    /// Write the recording for `robot` to `path` (.npz).
+    pub fn save(
+        &self,
+        path: &Path,
+        robot: &Robot,
+        rate_hz: f64,
+        source: &str,
+    ) -> Result<(), MotionError> {
+        let n = self.len();
+        let j = self.joints;
+        let ids: Vec<f32> = robot.joints.iter().map(|jt| f32::from(jt.id.0)).collect();
+        let meta = self.meta(robot, rate_hz, source);
         let (goal_rad, present_rad) = (
             self.radians(robot, &self.goal),
             self.radians(robot, &self.present),

@@ -11,8 +11,7 @@ use pamd::bus::sim::{Faults, SimBus, SimTransport};
 use pamd::bus::{ProtocolBus, ServoId};
 use pamd::motion::Fps;
 use pamd::playback::{
-    EndReason, Fault, Hooks, LoopClock, PlayConfig, PlayError, PlayReport, Player, Recording,
-    VirtualClock,
+    EndReason, Fault, FaultAt, Hooks, PlayConfig, PlayError, PlayReport, Player, Recording,
 };
 use pamd::retarget::RobotTrajectory;
 use pamd::robot::Robot;
@@ -49,27 +48,6 @@ fn swing(robot: &Robot) -> RobotTrajectory {
     RobotTrajectory::from_columns(fps, names, &columns)
 }
 
-/// The virtual clock, which at `at` applies `inject` to the simulated servos once.
-struct FaultAt<F: FnMut(&mut SimBus)> {
-    at: Duration,
-    inject: Option<F>,
-}
-
-impl<F: FnMut(&mut SimBus)> LoopClock<SimBusOnClock> for FaultAt<F> {
-    fn now(&mut self, bus: &mut SimBusOnClock) -> Duration {
-        VirtualClock.now(bus)
-    }
-
-    fn wait_until(&mut self, bus: &mut SimBusOnClock, deadline: Duration) {
-        VirtualClock.wait_until(bus, deadline);
-        if bus.transport_mut().now() >= self.at
-            && let Some(mut inject) = self.inject.take()
-        {
-            inject(bus.transport_mut().bus_mut());
-        }
-    }
-}
-
 /// One run of the swing on a fresh simulated OP3 with `inject` applied at `at`.
 struct Run {
     robot: Robot,
@@ -100,10 +78,7 @@ fn play_on(
     let ticks = ((trajectory_s + 25.0) * RATE_HZ) as usize;
     let mut recording = Recording::with_capacity(robot.joints.len(), ticks);
     let stop = AtomicBool::new(false);
-    let mut clock = FaultAt {
-        at,
-        inject: Some(inject),
-    };
+    let mut clock = FaultAt::new(at, inject);
     let report = Player::new(&robot, ticks).run(
         &mut bus,
         &mut clock,

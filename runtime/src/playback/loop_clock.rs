@@ -2,7 +2,7 @@
 //! clock in tests, so deadline logic runs the same way in both.
 
 use crate::bus::ProtocolBus;
-use crate::bus::sim::SimTransport;
+use crate::bus::sim::{SimBus, SimTransport};
 use std::time::{Duration, Instant};
 
 /// Time for the output loop that drives bus `B`: on a simulated bus it may be the
@@ -66,6 +66,53 @@ impl LoopClock<ProtocolBus<SimTransport>> for VirtualClock {
         let now = bus.transport_mut().now();
         if deadline > now {
             bus.transport_mut().advance(deadline - now);
+        }
+    }
+}
+
+/// The simulator's virtual clock with a change to the simulated servos scheduled at a loop
+/// time (a fault switched on mid-dance): applied once, the first time the loop waits past
+/// it. Fault-injection runs drive the output loop with it.
+pub struct FaultAt<F> {
+    at: Duration,
+    inject: Option<F>,
+}
+
+impl<F: FnMut(&mut SimBus)> FaultAt<F> {
+    /// Apply `inject` at simulated time `at` (`Duration::MAX`: never).
+    pub fn new(at: Duration, inject: F) -> Self {
+        FaultAt {
+            at,
+            inject: Some(inject),
+        }
+    }
+
+    /// Whether the change has been applied.
+    pub fn applied(&self) -> bool {
+        self.inject.is_none()
+    }
+}
+
+impl<F> std::fmt::Debug for FaultAt<F> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FaultAt")
+            .field("at", &self.at)
+            .field("applied", &self.inject.is_none())
+            .finish()
+    }
+}
+
+impl<F: FnMut(&mut SimBus)> LoopClock<ProtocolBus<SimTransport>> for FaultAt<F> {
+    fn now(&mut self, bus: &mut ProtocolBus<SimTransport>) -> Duration {
+        VirtualClock.now(bus)
+    }
+
+    fn wait_until(&mut self, bus: &mut ProtocolBus<SimTransport>, deadline: Duration) {
+        VirtualClock.wait_until(bus, deadline);
+        if bus.transport_mut().now() >= self.at
+            && let Some(mut inject) = self.inject.take()
+        {
+            inject(bus.transport_mut().bus_mut());
         }
     }
 }

@@ -15,7 +15,7 @@ pub mod targets;
 pub mod vitals;
 
 pub use health::{Fault, HealthLimits};
-pub use loop_clock::{LoopClock, SimWallClock, VirtualClock, WallClock};
+pub use loop_clock::{FaultAt, LoopClock, SimWallClock, VirtualClock, WallClock};
 pub use player::{EndReason, Hooks, LoopProgress, PlayConfig, PlayError, PlayReport, Player};
 pub use record::Recording;
 pub use targets::{Target, Targets};

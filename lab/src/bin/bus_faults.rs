@@ -103,8 +103,8 @@ const CASES: &[Case] = &[
     },
     Case {
         name: "jam",
-        level: "servo 7",
-        apply: |b| one(b, 7, |f| f.stuck = true),
+        level: "servo 3",
+        apply: |b| one(b, 3, |f| f.stuck = true),
     },
     Case {
         name: "hot",

@@ -15,7 +15,8 @@ pub struct HealthLimits {
     /// one reply in twenty from tripping it (0.05⁶ per servo and read).
     pub silent_for: Duration,
     /// More than this fraction of the last [`HealthLimits::loss_window`] replies lost is a
-    /// failing bus.
+    /// failing bus: a quarter, which a bus losing one reply in ten reaches by chance about
+    /// once in 10⁷ windows (5.5 standard deviations), and one losing three in ten at once.
     pub max_loss: f64,
     /// Replies the loss fraction is taken over.
     pub loss_window: usize,
@@ -30,7 +31,7 @@ impl Default for HealthLimits {
         HealthLimits {
             silent_reads: 6,
             silent_for: Duration::from_millis(300),
-            max_loss: 0.2,
+            max_loss: 0.25,
             loss_window: 120,
             max_tracking_deg: 15.0,
             tracking_for: Duration::from_millis(500),
@@ -358,14 +359,14 @@ mod tests {
     fn the_loss_window_trips_past_its_fraction_once_full() {
         let mut h = health();
         for k in 0..120u64 {
-            let lost = k % 4 == 0; // 25 %
+            let lost = k % 3 == 0; // 33 %
             let r = if lost { Reading::Missing } else { HERE };
             let _ = h.observe((k % 2) as usize, at(k), &r, (!lost).then_some(0.0));
             if k < 119 {
                 assert!(h.check_loss().is_ok(), "tripped before the window filled");
             }
         }
-        assert_eq!(h.check_loss(), Err(Fault::Lossy { lost: 30, of: 120 }));
+        assert_eq!(h.check_loss(), Err(Fault::Lossy { lost: 40, of: 120 }));
     }
 
     #[test]

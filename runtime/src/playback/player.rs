@@ -666,11 +666,14 @@ impl<'r> Player<'r> {
         let Some(vitals) = self.vitals.as_mut() else {
             return Ok(());
         };
-        let Some(i) = vitals.due(now) else {
+        let Some(i) = vitals.due(now, self.pace.every() > 1) else {
             return Ok(());
         };
         let joint = &self.robot.joints[i];
         let (celsius, decivolts) = read_vitals(io.bus, joint.id, joint.model);
+        if celsius.is_none() && decivolts.is_none() {
+            vitals.unanswered(io.clock.now(io.bus));
+        }
         vitals.observe(i, joint.id, &joint.name, celsius, decivolts)
     }
 

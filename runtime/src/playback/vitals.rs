@@ -17,8 +17,10 @@ pub const VOLTAGE_MARGIN_DV: i32 = 3;
 /// Readings in a row under the voltage line, whichever servos, before it counts: the
 /// servos share a supply, and a load spike sags it only briefly.
 const LOW_READINGS: u32 = 2;
-/// Each servo is read about this often.
+/// Each servo is read about this often (four times less often while the bus is slow).
 const EVERY_SERVO: Duration = Duration::from_secs(1);
+/// How much less often the servos are read while the bus is slow.
+const SLOW_BUS_FACTOR: u32 = 4;
 
 /// A table's register for the temperature limit or the minimum voltage (Dynamixel and
 /// Feetech name them differently).
@@ -75,15 +77,21 @@ impl Vitals {
         }
     }
 
-    /// The servo to read at `now`, if one is due.
-    pub fn due(&mut self, now: Duration) -> Option<usize> {
+    /// The servo to read at `now`, if one is due; `slow` while read-backs are spaced out.
+    pub fn due(&mut self, now: Duration, slow: bool) -> Option<usize> {
         if self.lines.is_empty() || now < self.next {
             return None;
         }
-        self.next = now + self.spacing;
+        self.next = now + self.spacing * if slow { SLOW_BUS_FACTOR } else { 1 };
         let i = self.turn;
         self.turn = (self.turn + 1) % self.lines.len();
         Some(i)
+    }
+
+    /// A read that got no answer at `now`: the next waits a whole period, so a failing bus
+    /// does not spend its ticks on retries for temperatures.
+    pub fn unanswered(&mut self, now: Duration) {
+        self.next = self.next.max(now + EVERY_SERVO);
     }
 
     /// Servo `i` (`id`, driving `joint`) read `celsius` and `decivolts` (either `None` where
@@ -165,10 +173,15 @@ mod tests {
     #[test]
     fn servos_take_turns_about_once_a_second() {
         let mut v = vitals();
-        assert_eq!(v.due(Duration::ZERO), Some(0));
-        assert_eq!(v.due(Duration::from_millis(100)), None);
-        assert_eq!(v.due(Duration::from_millis(500)), Some(1));
-        assert_eq!(v.due(Duration::from_millis(1000)), Some(0));
+        assert_eq!(v.due(Duration::ZERO, false), Some(0));
+        assert_eq!(v.due(Duration::from_millis(100), false), None);
+        assert_eq!(v.due(Duration::from_millis(500), true), Some(1));
+        // Slow: four times the spacing.
+        assert_eq!(v.due(Duration::from_millis(1000), false), None);
+        assert_eq!(v.due(Duration::from_millis(2500), false), Some(0));
+        v.unanswered(Duration::from_millis(2600));
+        assert_eq!(v.due(Duration::from_millis(3000), false), None);
+        assert_eq!(v.due(Duration::from_millis(3600), false), Some(1));
     }
 
     #[test]

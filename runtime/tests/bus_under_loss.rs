@@ -1,40 +1,12 @@
 //! `pamd bus` against `pamd sim-bus` faults through the binary: retries that retry, a watch
 //! that shows the servos that answered, and hardware error bits shown and named.
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Output, Stdio};
+mod common;
+
+use common::sim_bus;
+use std::process::{Command, Output};
 
 const PAMD: &str = env!("CARGO_BIN_EXE_pamd");
-
-struct SimBus {
-    child: Child,
-    path: String,
-}
-
-impl Drop for SimBus {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn sim_bus(args: &[&str]) -> SimBus {
-    let mut child = Command::new(PAMD)
-        .args(["sim-bus", "--pty"])
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("start pamd sim-bus");
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().expect("piped stdout"))
-        .read_line(&mut line)
-        .expect("device path line");
-    SimBus {
-        child,
-        path: line.trim().to_string(),
-    }
-}
 
 fn pamd(args: &[&str]) -> Output {
     Command::new(PAMD).args(args).output().expect("run pamd")

@@ -1,41 +1,19 @@
 //! Bad input at the command line: a clear message naming what is wrong, a non-zero exit,
 //! and never a panic.
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Output, Stdio};
+mod common;
+
+use std::process::{Command, Output};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 const PAMD: &str = env!("CARGO_BIN_EXE_pamd");
 
-struct SimBus {
-    child: Child,
-    path: String,
-}
-
-impl Drop for SimBus {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn sim_bus(extra: &[&str]) -> SimBus {
-    let mut child = Command::new(PAMD)
-        .args(["sim-bus", "--pty", "--ids", "1-3"])
-        .args(extra)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("start pamd sim-bus");
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().expect("piped stdout"))
-        .read_line(&mut line)
-        .expect("device path line");
-    SimBus {
-        child,
-        path: line.trim().to_string(),
-    }
+/// Three simulated servos on a pty, with `extra` options.
+fn sim_bus(extra: &[&str]) -> common::SimBusServer {
+    let mut args = vec!["--ids", "1-3"];
+    args.extend_from_slice(extra);
+    common::sim_bus(&args)
 }
 
 fn pamd(args: &[&str]) -> Output {

@@ -2,6 +2,7 @@
 //! in-memory link; the firmware drives OP3's simulated servos through a simulated
 //! half-duplex UART, all on one virtual clock (see `firmware_harness`).
 
+mod common;
 mod firmware_harness;
 
 use bridge::link::{DeviceState, HostMessage, Keyframe, RobotConfig};
@@ -10,9 +11,7 @@ use firmware_harness::{FilClock, FilPort};
 use pamd::bus::link::{LinkBus, LinkError, LinkOptions};
 use pamd::bus::sim::GoalRecord;
 use pamd::bus::{Goal, ServoBus};
-use pamd::motion::Fps;
 use pamd::playback::{EndReason, Hooks, LoopClock, PlayConfig, Player};
-use pamd::retarget::RobotTrajectory;
 use pamd::robot::Robot;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
@@ -59,23 +58,8 @@ fn assert_clean_wire(bus: &mut LinkBus<FilPort>) {
 fn a_dance_through_the_firmware_reaches_the_servos_interpolated_and_within_limits() {
     let robot = op3();
     let mut bus = connect(&robot);
-    // Two seconds of every joint swinging ±0.4 rad around rest at 0.5 Hz, 30 fps.
-    let fps = Fps::CONTRACT;
-    let frames = (2.0 * fps.get()) as usize;
-    let columns: Vec<Vec<f32>> = robot
-        .joints
-        .iter()
-        .map(|j| {
-            (0..frames)
-                .map(|f| {
-                    let t = f as f32 / fps.get() as f32;
-                    j.rest.to_radians().0 + 0.4 * (std::f32::consts::PI * t).sin()
-                })
-                .collect()
-        })
-        .collect();
-    let names = robot.joints.iter().map(|j| j.name.clone()).collect();
-    let mut trajectory = RobotTrajectory::from_columns(fps, names, &columns);
+    // Two seconds of every joint swinging ±0.4 rad around rest at 0.5 Hz.
+    let mut trajectory = common::swing(&robot, 2.0, 0.4, 0.5);
     let stop = AtomicBool::new(false);
     let report = Player::new(&robot, 1000)
         .run(
@@ -407,22 +391,8 @@ fn play_an_hour_drifting(ppm: f64, seconds: f64) {
     let options = LinkOptions::default();
     let mut bus = LinkBus::connect(port, robot.link_setup(&options).expect("op3 fits"), options)
         .expect("the firmware accepts op3");
-    let fps = Fps::CONTRACT;
-    let frames = (seconds * fps.get()) as usize;
-    let columns: Vec<Vec<f32>> = robot
-        .joints
-        .iter()
-        .map(|j| {
-            (0..frames)
-                .map(|f| {
-                    let t = f as f32 / fps.get() as f32;
-                    j.rest.to_radians().0 + 0.2 * (0.5 * t).sin()
-                })
-                .collect()
-        })
-        .collect();
-    let names = robot.joints.iter().map(|j| j.name.clone()).collect();
-    let mut trajectory = RobotTrajectory::from_columns(fps, names, &columns);
+    // A slow swing, 0.2 rad at 0.08 Hz, for the hour.
+    let mut trajectory = common::swing(&robot, seconds, 0.2, 0.08);
     let stop = AtomicBool::new(false);
     let mut clock = WatchBuffer {
         levels: (usize::MAX, 0),

@@ -6,14 +6,15 @@
 //! the limits. 30 % loss, a vanished servo, an overload bit or a jammed joint is a fault:
 //! the loop names it and is torque-off within a second of it.
 
+mod common;
+
 use bridge::control_table::names;
 use pamd::bus::sim::{Faults, SimBus, SimTransport};
 use pamd::bus::{ProtocolBus, ServoId};
-use pamd::motion::Fps;
+use pamd::eval::tracking::check;
 use pamd::playback::{
     EndReason, Fault, FaultAt, Hooks, PlayConfig, PlayError, PlayReport, Player, Recording,
 };
-use pamd::retarget::RobotTrajectory;
 use pamd::robot::Robot;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
@@ -26,26 +27,6 @@ const FAULT_AT: Duration = Duration::from_secs(4);
 
 fn op3() -> Robot {
     pamd::robot::load("op3").expect("op3 is shipped")
-}
-
-/// Every joint swinging ±0.4 rad around rest at 0.5 Hz, 30 fps.
-fn swing(robot: &Robot) -> RobotTrajectory {
-    let fps = Fps::CONTRACT;
-    let frames = (DANCE_S * fps.get()) as usize + 1;
-    let columns: Vec<Vec<f32>> = robot
-        .joints
-        .iter()
-        .map(|j| {
-            (0..frames)
-                .map(|f| {
-                    let t = f as f32 / fps.get() as f32;
-                    j.rest.to_radians().0 + 0.4 * (std::f32::consts::PI * t).sin()
-                })
-                .collect()
-        })
-        .collect();
-    let names = robot.joints.iter().map(|j| j.name.clone()).collect();
-    RobotTrajectory::from_columns(fps, names, &columns)
 }
 
 /// One run of the swing on a fresh simulated OP3 with `inject` applied at `at`.
@@ -73,7 +54,7 @@ fn play_on(
     sim.seed(seed);
     before(&mut sim);
     let mut bus = robot.bus(SimTransport::new(sim)).expect("op3 bus");
-    let mut trajectory = swing(&robot);
+    let mut trajectory = common::swing(&robot, DANCE_S, 0.4, 0.5);
     let trajectory_s = trajectory.duration_s();
     let ticks = ((trajectory_s + 25.0) * RATE_HZ) as usize;
     let mut recording = Recording::with_capacity(robot.joints.len(), ticks);
@@ -129,23 +110,12 @@ impl Run {
         f64::from(rec.t_s[last_dance]) - planned
     }
 
-    /// The fastest goal step of any joint against its speed limit (1.0 = at the limit),
-    /// allowing a tick of rounding.
-    fn worst_speed_ratio(&self) -> f64 {
+    /// Goal steps past a joint's speed limit over the time between them (a tick of rounding
+    /// allowed), and goals outside the limits, as `pamd eval --record` counts them.
+    fn violations(&self) -> (usize, usize) {
         let rec = self.recording.read_back(&self.robot, RATE_HZ, "test");
-        let n = rec.joints;
-        let mut worst = 0.0f64;
-        for (j, joint) in self.robot.joints.iter().enumerate() {
-            let vmax = f64::from(joint.max_velocity.to_radians_per_second().0);
-            let tick = std::f64::consts::TAU / f64::from(joint.model.position.ticks_per_rev());
-            for k in 1..rec.t_s.len() {
-                let dt = f64::from(rec.t_s[k] - rec.t_s[k - 1]);
-                let step =
-                    f64::from((rec.goal_rad[k * n + j] - rec.goal_rad[(k - 1) * n + j]).abs());
-                worst = worst.max((step - 1.5 * tick).max(0.0) / (vmax * dt));
-            }
-        }
-        worst
+        let report = check(&rec, &self.robot).expect("the recording matches the robot");
+        (report.steps_too_fast, report.goals_outside_limits)
     }
 
     /// Every goal the servos received was accepted and inside the joint's limits.
@@ -200,10 +170,10 @@ fn assert_keeps_time(what: &str, mut run: Run) {
         late.abs() <= 0.5,
         "{what}: the dance ended {late:+.2} s off its plan"
     );
-    let speed = run.worst_speed_ratio();
-    assert!(
-        speed <= 1.0,
-        "{what}: a goal stepped at {speed:.2}× a joint's speed limit"
+    assert_eq!(
+        run.violations(),
+        (0, 0),
+        "{what}: (goal steps too fast, goals outside the limits)"
     );
     run.assert_goals_inside_limits();
     assert!(run.torque_off(), "{what}: torque left on");
@@ -274,10 +244,10 @@ fn assert_stops_for(what: &str, mut run: Run, expect: impl Fn(&Fault) -> bool) -
     );
     assert!(run.torque_off(), "{what}: torque left on");
     run.assert_goals_inside_limits();
-    let speed = run.worst_speed_ratio();
-    assert!(
-        speed <= 1.0,
-        "{what}: a goal stepped at {speed:.2}× a joint's speed limit"
+    assert_eq!(
+        run.violations(),
+        (0, 0),
+        "{what}: (goal steps too fast, goals outside the limits)"
     );
     message
 }

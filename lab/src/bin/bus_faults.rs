@@ -6,14 +6,14 @@
 //!
 //! Columns: how the runs ended; for those that played to the end, how far the dance's last
 //! tick was from its plan (worst over the seeds), deadlines skipped, reads that missed a
-//! servo and replies lost (means), the slowest read-back spacing and the fastest goal step
-//! against its joint's speed limit (worst); for faults, the time from the fault to torque off
-//! (worst).
+//! servo and replies lost (means), the slowest read-back spacing and the goal steps past a
+//! joint's speed limit as `pamd eval --record` counts them (worst); for faults, the time from
+//! the fault's onset to torque off (worst).
 
 use anyhow::{Context, bail};
 use pamd::bus::ServoId;
 use pamd::bus::sim::{Faults, SimBus, SimTransport};
-use pamd::eval::tracking::RobotRecording;
+use pamd::eval::tracking::{RobotRecording, check};
 use pamd::motion::io::{LoadOptions, load};
 use pamd::motion::{Fps, resample};
 use pamd::playback::{EndReason, FaultAt, Hooks, PlayConfig, PlayReport, Player, Recording};
@@ -165,21 +165,9 @@ fn off_plan_s(run: &Run, duration_s: f64) -> Option<f64> {
     Some(f64::from(rec.t_s[last]) - planned)
 }
 
-/// The fastest goal step of any joint against its speed limit, a tick of rounding allowed.
-fn speed_ratio(run: &Run, robot: &Robot) -> f64 {
-    let rec = &run.recording;
-    let n = rec.joints;
-    let mut worst = 0.0f64;
-    for (j, joint) in robot.joints.iter().enumerate() {
-        let vmax = f64::from(joint.max_velocity.to_radians_per_second().0);
-        let tick = std::f64::consts::TAU / f64::from(joint.model.position.ticks_per_rev());
-        for k in 1..rec.t_s.len() {
-            let dt = f64::from(rec.t_s[k] - rec.t_s[k - 1]);
-            let step = f64::from((rec.goal_rad[k * n + j] - rec.goal_rad[(k - 1) * n + j]).abs());
-            worst = worst.max((step - 1.5 * tick).max(0.0) / (vmax * dt));
-        }
-    }
-    worst
+/// Goal steps past a joint's speed limit, as `pamd eval --record` counts them.
+fn too_fast(run: &Run, robot: &Robot) -> anyhow::Result<usize> {
+    Ok(check(&run.recording, robot)?.steps_too_fast)
 }
 
 fn main() -> anyhow::Result<()> {
@@ -214,7 +202,7 @@ fn main() -> anyhow::Result<()> {
         dance.display()
     );
     println!(
-        "{:<9} {:>8} {:>9} {:>9} {:>8} {:>11} {:>8} {:>6} {:>7} {:>12}",
+        "{:<9} {:>8} {:>9} {:>9} {:>8} {:>11} {:>8} {:>6} {:>8} {:>12}",
         "fault",
         "level",
         "finished",
@@ -223,7 +211,7 @@ fn main() -> anyhow::Result<()> {
         "reads miss",
         "lost",
         "every",
-        "speed",
+        "too fast",
         "to torque off"
     );
     for case in CASES {
@@ -233,8 +221,8 @@ fn main() -> anyhow::Result<()> {
             Duration::from_secs_f64(at_s)
         };
         let mut finished = 0;
-        let (mut off, mut skipped, mut missed, mut lost, mut every, mut speed, mut stop) =
-            (0.0f64, 0.0, 0.0, 0.0, 1u32, 0.0f64, None::<f64>);
+        let (mut off, mut skipped, mut missed, mut lost, mut every, mut fast, mut stop) =
+            (0.0f64, 0.0, 0.0, 0.0, 1u32, 0usize, None::<f64>);
         let mut reason = String::new();
         for seed in 1..=seeds {
             let r = run(&robot, &trajectory, seed, at, case.apply)?;
@@ -257,10 +245,10 @@ fn main() -> anyhow::Result<()> {
             missed += r.report.read_failures as f64 / seeds as f64;
             lost += r.report.lost_replies as f64 / seeds as f64;
             every = every.max(r.report.slowest_read_every);
-            speed = speed.max(speed_ratio(&r, &robot));
+            fast = fast.max(too_fast(&r, &robot)?);
         }
         println!(
-            "{:<9} {:>8} {:>9} {:>9} {:>8.0} {:>11.0} {:>8.0} {:>6} {:>7.2} {:>12}",
+            "{:<9} {:>8} {:>9} {:>9} {:>8.0} {:>11.0} {:>8.0} {:>6} {:>8} {:>12}",
             case.name,
             case.level,
             format!("{finished}/{seeds}"),
@@ -273,7 +261,7 @@ fn main() -> anyhow::Result<()> {
             missed,
             lost,
             every,
-            speed,
+            fast,
             stop.map_or("-".into(), |s| format!("{s:.2} s")),
         );
         if !reason.is_empty() {

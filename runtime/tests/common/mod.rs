@@ -129,3 +129,63 @@ pub fn render_groove(dir: &Path, style: &str, bpm: u32, bars: usize) -> (PathBuf
     );
     (mid, wav)
 }
+
+/// Every joint of `robot` swinging `amplitude_rad` around its rest angle at `hz`, for
+/// `seconds` at 30 fps: a dance whose every joint moves, made here.
+pub fn swing(
+    robot: &pamd::robot::Robot,
+    seconds: f64,
+    amplitude_rad: f32,
+    hz: f32,
+) -> pamd::retarget::RobotTrajectory {
+    let fps = pamd::motion::Fps::CONTRACT;
+    let frames = (seconds * fps.get()) as usize + 1;
+    let columns: Vec<Vec<f32>> = robot
+        .joints
+        .iter()
+        .map(|j| {
+            (0..frames)
+                .map(|f| {
+                    let t = f as f32 / fps.get() as f32;
+                    j.rest.to_radians().0 + amplitude_rad * (std::f32::consts::TAU * hz * t).sin()
+                })
+                .collect()
+        })
+        .collect();
+    let names = robot.joints.iter().map(|j| j.name.clone()).collect();
+    pamd::retarget::RobotTrajectory::from_columns(fps, names, &columns)
+}
+
+/// A `pamd sim-bus --pty` server, killed when dropped; `path` is its device.
+pub struct SimBusServer {
+    child: std::process::Child,
+    /// The pty's path, as the server printed it.
+    pub path: String,
+}
+
+impl Drop for SimBusServer {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Start `pamd sim-bus --pty` with `args` and wait for its device path.
+pub fn sim_bus(args: &[&str]) -> SimBusServer {
+    use std::io::BufRead;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pamd"))
+        .args(["sim-bus", "--pty"])
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("start pamd sim-bus");
+    let mut line = String::new();
+    std::io::BufReader::new(child.stdout.take().expect("piped stdout"))
+        .read_line(&mut line)
+        .expect("device path line");
+    SimBusServer {
+        child,
+        path: line.trim().to_string(),
+    }
+}

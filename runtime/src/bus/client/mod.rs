@@ -331,13 +331,13 @@ impl<T: Transport> ProtocolBus<T> {
         filled
     }
 
-    /// One SYNC_READ of `reg`, collecting whichever servos answer before the deadline.
-    fn sync_read_each(
+    /// Send one (FAST_)SYNC_READ of `reg` from `ids`; how long its replies may take.
+    fn send_sync_read(
         &mut self,
         reg: &Register,
         ids: &[ServoId],
-        out: &mut [Reading],
-    ) -> Result<(), BusError> {
+        fast: bool,
+    ) -> Result<Duration, BusError> {
         let size = reg.size as usize;
         let len = requests::sync_read(
             self.config.protocol,
@@ -345,10 +345,20 @@ impl<T: Transport> ProtocolBus<T> {
             reg.address,
             size,
             ids,
-            false,
+            fast,
         )?;
         self.send(len)?;
-        let timeout = self.timeout_for(len, ids.len() * (size + 12), ids.len());
+        Ok(self.timeout_for(len, ids.len() * (size + 12), ids.len()))
+    }
+
+    /// One SYNC_READ of `reg`, collecting whichever servos answer before the deadline.
+    fn sync_read_each(
+        &mut self,
+        reg: &Register,
+        ids: &[ServoId],
+        out: &mut [Reading],
+    ) -> Result<(), BusError> {
+        let timeout = self.send_sync_read(reg, ids, false)?;
         let deadline = Instant::now() + timeout;
         let mut waiting = ids.len();
         loop {
@@ -381,16 +391,7 @@ impl<T: Transport> ProtocolBus<T> {
         out: &mut [Reading],
     ) -> Result<(), BusError> {
         let size = reg.size as usize;
-        let len = requests::sync_read(
-            self.config.protocol,
-            &mut self.tx,
-            reg.address,
-            size,
-            ids,
-            true,
-        )?;
-        self.send(len)?;
-        let timeout = self.timeout_for(len, ids.len() * (size + 12), ids.len());
+        let timeout = self.send_sync_read(reg, ids, true)?;
         match self.receive(ServoId::BROADCAST, Instant::now() + timeout, timeout) {
             Ok(()) => {}
             Err(e) if e.is_retryable() => return Ok(()),

@@ -266,68 +266,18 @@ impl<P: LinkPort> ServoBus for LinkBus<P> {
         Ok(())
     }
 
-    /// The newest telemetry's positions; waits for one if none is fresh.
+    /// The newest telemetry's positions ([`ServoBus::read_each`]); a servo it lacks is an
+    /// error naming the servo.
     fn read_positions(&mut self, ids: &[ServoId], out: &mut [Ticks]) -> Result<(), BusError> {
-        self.receive(Duration::ZERO)?;
-        let max_age = self.telemetry_max_age();
-        let fresh = |bus: &mut Self| {
-            let now = bus.port.now();
-            bus.latest
-                .as_ref()
-                .is_some_and(|l| now.saturating_sub(l.at) <= max_age)
-        };
-        if !fresh(self) {
-            self.receive(max_age)?;
-        }
-        let first = ids.first().copied().unwrap_or(ServoId::BROADCAST);
-        if !fresh(self) {
-            return Err(BusError::Timeout {
-                id: first,
-                timeout: max_age,
-            });
-        }
-        let Some(latest) = self.latest.as_ref() else {
-            return Err(BusError::Timeout {
-                id: first,
-                timeout: max_age,
-            });
-        };
-        for (&id, slot) in ids.iter().zip(out.iter_mut()) {
-            let i = self
-                .ids
-                .iter()
-                .position(|&x| x == id)
-                .ok_or(BusError::Timeout {
-                    id,
-                    timeout: Duration::ZERO,
-                })?;
-            if let Some(f) = latest.telemetry.faults.iter().find(|f| f.id == id.0) {
-                return Err(match f.kind {
-                    ServoFaultKind::Timeout => BusError::Timeout {
-                        id,
-                        timeout: max_age,
-                    },
-                    ServoFaultKind::Corrupt => BusError::Unexpected {
-                        id,
-                        reason: "the firmware got a corrupted reply".into(),
-                    },
-                    ServoFaultKind::Error(byte) => BusError::Servo {
-                        id,
-                        error: crate::bus::ServoError::from_byte(self.protocol, byte),
-                    },
-                });
-            }
-            let position =
-                latest
-                    .telemetry
-                    .positions_ticks
-                    .get(i)
-                    .copied()
-                    .ok_or(BusError::Unexpected {
-                        id,
-                        reason: "telemetry carries fewer positions than servos".into(),
-                    })?;
-            *slot = Ticks(position);
+        let mut readings = vec![Reading::Missing; ids.len()];
+        self.read_each(ids, &mut readings)?;
+        let timeout = self.telemetry_max_age();
+        for ((&id, reading), slot) in ids.iter().zip(&readings).zip(out.iter_mut()) {
+            *slot = match *reading {
+                Reading::Position { ticks, .. } => ticks,
+                Reading::Refused(error) => return Err(BusError::Servo { id, error }),
+                Reading::Missing => return Err(BusError::Timeout { id, timeout }),
+            };
         }
         Ok(())
     }

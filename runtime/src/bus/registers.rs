@@ -125,15 +125,24 @@ pub fn describe_hardware<B: ServoBus>(
     if !matches!(error, ServoError::Dxl2(_)) {
         return error.to_string();
     }
-    let Some(reg) = model.register(names::HARDWARE_ERROR_STATUS) else {
-        return format!(
+    match hardware_error_status(bus, id, model) {
+        None => format!(
             "a hardware alert ({} has no hardware_error_status)",
             model.name
-        );
-    };
-    let mut byte = [0u8; 1];
-    match bus.read(id, reg.address, &mut byte) {
-        Ok(()) => super::error::hardware_bits(byte[0]),
-        Err(e) => format!("a hardware alert (hardware_error_status unreadable: {e})"),
+        ),
+        Some(Ok(byte)) => super::error::hardware_bits(byte),
+        Some(Err(e)) => format!("a hardware alert (hardware_error_status unreadable: {e})"),
     }
+}
+
+/// A servo's `hardware_error_status` byte; `None` where its table has none (Protocol 1.0
+/// and Feetech servos put those bits in every status packet instead).
+pub fn hardware_error_status<B: ServoBus>(
+    bus: &mut B,
+    id: ServoId,
+    model: &ServoModel,
+) -> Option<Result<u8, BusError>> {
+    let reg = model.register(names::HARDWARE_ERROR_STATUS)?;
+    let mut byte = [0u8; 1];
+    Some(bus.read(id, reg.address, &mut byte).map(|()| byte[0]))
 }

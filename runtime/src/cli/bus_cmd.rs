@@ -2,8 +2,8 @@
 
 use super::ids::{IdList, parse_id, parse_id_list, parse_ids};
 use crate::bus::error::hardware_bits;
-use crate::bus::registers::describe_hardware;
 use crate::bus::registers::{self, resolve};
+use crate::bus::registers::{describe_hardware, hardware_error_status};
 use crate::bus::serial::{LATENCY_ADVICE, SerialTransport};
 use crate::bus::{BusConfig, ProtocolBus, ReadMode, Reading, RetryPolicy, ServoBus, ServoId};
 use anyhow::{Context, bail};
@@ -250,16 +250,14 @@ pub fn run(args: BusArgs) -> anyhow::Result<()> {
                 info.model_number
             );
             // Protocol 2.0 replies only flag a hardware error; the register says which.
-            if let Some(reg) = info
+            match info
                 .model
-                .and_then(|m| m.register(names::HARDWARE_ERROR_STATUS))
+                .and_then(|m| hardware_error_status(&mut bus, id, m))
             {
-                let mut byte = [0u8; 1];
-                match bus.read(id, reg.address, &mut byte) {
-                    Ok(()) if byte[0] == 0 => println!("hardware errors: none"),
-                    Ok(()) => println!("hardware errors: {}", hardware_bits(byte[0])),
-                    Err(e) => eprintln!("warning: hardware_error_status unreadable: {e}"),
-                }
+                Some(Ok(0)) => println!("hardware errors: none"),
+                Some(Ok(byte)) => println!("hardware errors: {}", hardware_bits(byte)),
+                Some(Err(e)) => eprintln!("warning: hardware_error_status unreadable: {e}"),
+                None => {}
             }
         }
         BusCommand::Read { id, register } => {

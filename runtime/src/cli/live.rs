@@ -170,8 +170,8 @@ fn source(args: &LiveArgs, clock: Arc<dyn Clock>) -> anyhow::Result<Box<dyn Audi
 
 /// Run `pamd live` with the model (`--model`, or the shipped one) making the dance.
 pub fn run(args: LiveArgs) -> anyhow::Result<()> {
-    // Found before the model loads; run_with holds it for the run.
-    drop(record_target(&args)?);
+    // Checked before the model loads.
+    let record_to = record_target(&args)?;
     let dir = args.model.clone().unwrap_or_else(crate::model::default_dir);
     let threads = super::model_threads(args.threads)?;
     let mut windows = crate::live::model_windows::ModelWindows::load(&dir, threads, args.seed)
@@ -202,16 +202,17 @@ pub fn run(args: LiveArgs) -> anyhow::Result<()> {
         args.plausibility_threshold,
         threads,
     )?;
-    run_with(args, Box::new(windows), monitor)
+    run_with(args, record_to, Box::new(windows), monitor)
 }
 
-/// Run `pamd live` with `generator` making the dance and `monitor`, if any, judging it.
+/// Run `pamd live` with `generator` making the dance and `monitor`, if any, judging it,
+/// recording to `record_to` (the checked `--record`).
 pub fn run_with(
     args: LiveArgs,
+    record_to: Option<OutFile>,
     generator: Box<dyn WindowGenerator>,
     monitor: Option<PlausibilityMonitor>,
 ) -> anyhow::Result<()> {
-    let record_to = record_target(&args)?;
     let threshold = monitor.as_ref().map(|m| m.threshold());
     if !(crate::live::MIN_DELAY_S..=crate::live::MAX_DELAY_S).contains(&args.delay) {
         bail!(

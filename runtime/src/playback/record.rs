@@ -40,9 +40,6 @@ pub struct Recording {
     dropped: u64,
     music_at_dance_start_s: f64,
     stream: Option<RecordStream>,
-    /// Per-joint scratch for the stream's row (no allocation in a tick).
-    present_scratch: Vec<Option<Ticks>>,
-    goal_scratch: Vec<Ticks>,
 }
 
 impl Recording {
@@ -59,8 +56,6 @@ impl Recording {
             dropped: 0,
             music_at_dance_start_s: 0.0,
             stream: None,
-            present_scratch: vec![None; joints],
-            goal_scratch: vec![Ticks(0); joints],
         }
     }
 
@@ -120,18 +115,7 @@ impl Recording {
             return;
         }
         if let Some(stream) = self.stream.as_mut() {
-            for (slot, r) in self.present_scratch.iter_mut().zip(present) {
-                *slot = r.ticks();
-            }
-            for (slot, g) in self.goal_scratch.iter_mut().zip(goals) {
-                *slot = g.position;
-            }
-            stream.push(
-                t.as_secs_f32(),
-                phase as u8,
-                &self.goal_scratch,
-                &self.present_scratch,
-            );
+            stream.push(t.as_secs_f32(), phase as u8, goals, present);
         }
         if self.t.len() >= self.capacity {
             self.dropped += 1;

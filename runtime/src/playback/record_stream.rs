@@ -7,7 +7,7 @@
 //! A row is `t`, `phase`, goal ticks, present ticks (NaN where not read), goal radians,
 //! present radians: `2 + 4 × joints` float32 values.
 
-use crate::bus::Ticks;
+use crate::bus::{Goal, Reading, Ticks};
 use crate::eval::tracking::ROWS_PREFIX;
 use crate::motion::MotionError;
 use crate::npy;
@@ -64,7 +64,7 @@ impl RecordStream {
     }
 
     /// Queue one row of ticks (never blocks or allocates; a full ring drops and counts it).
-    pub fn push(&mut self, t_s: f32, phase: u8, goals: &[Ticks], present: &[Option<Ticks>]) {
+    pub fn push(&mut self, t_s: f32, phase: u8, goals: &[Goal], present: &[Reading]) {
         if self.producer.slots() < self.row_len {
             self.dropped += 1;
             return;
@@ -75,10 +75,10 @@ impl RecordStream {
         put(t_s);
         put(f32::from(phase));
         for g in goals {
-            put(g.0 as f32);
+            put(g.position.0 as f32);
         }
-        for p in present {
-            put(p.map_or(f32::NAN, |p| p.0 as f32));
+        for r in present {
+            put(r.ticks().map_or(f32::NAN, |p| p.0 as f32));
         }
     }
 

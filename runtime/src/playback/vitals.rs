@@ -135,18 +135,36 @@ impl Vitals {
 }
 
 /// Read a servo's present temperature (°C) and input voltage (0.1 V); `None` for what it
-/// lacks or did not answer.
+/// lacks or did not answer. Every table keeps the two side by side: one request reads both.
 pub fn read_vitals<B: ServoBus>(
     bus: &mut B,
     id: ServoId,
     model: &ServoModel,
 ) -> (Option<i32>, Option<i32>) {
-    let mut one = |name| {
-        model
-            .register(name)
-            .and_then(|reg| read_value(bus as &mut dyn ServoBus, id, model, reg).ok())
+    let temperature = model.register(names::PRESENT_TEMPERATURE);
+    let voltage = model.register(names::PRESENT_VOLTAGE);
+    let (Some(t), Some(v)) = (temperature, voltage) else {
+        let mut one = |reg: Option<&'static Register>| {
+            reg.and_then(|reg| read_value(bus as &mut dyn ServoBus, id, model, reg).ok())
+        };
+        return (one(temperature), one(voltage));
     };
-    (one(names::PRESENT_TEMPERATURE), one(names::PRESENT_VOLTAGE))
+    let start = t.address.min(v.address);
+    let end = (t.address + u16::from(t.size)).max(v.address + u16::from(v.size));
+    let mut span = [0u8; 8];
+    let Some(span) = span.get_mut(..usize::from(end - start)) else {
+        let mut one = |reg| read_value(bus as &mut dyn ServoBus, id, model, reg).ok();
+        return (one(t), one(v));
+    };
+    if bus.read(id, start, span).is_err() {
+        return (None, None);
+    }
+    let decode = |reg: &Register| {
+        let at = usize::from(reg.address - start);
+        reg.decode(&span[at..at + usize::from(reg.size)], model.byte_order())
+            .ok()
+    };
+    (decode(t), decode(v))
 }
 
 #[cfg(test)]

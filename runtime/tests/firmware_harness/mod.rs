@@ -57,23 +57,21 @@ pub struct SimTimer {
     pub ppm: f64,
 }
 
-impl SimTimer {
-    /// The MCU's reading at host time `host_us`.
-    pub fn device_us(&self, host_us: u64) -> u64 {
-        (host_us as f64 * (1.0 + self.ppm * 1e-6)) as u64
-    }
+/// The MCU's reading at host time `host_us` on a crystal `ppm` fast.
+fn device_us(host_us: u64, ppm: f64) -> u64 {
+    (host_us as f64 * (1.0 + ppm * 1e-6)) as u64
+}
 
-    /// The host time at which the MCU reads `device_us`.
-    pub fn host_us(&self, device_us: u64) -> u64 {
-        (device_us as f64 / (1.0 + self.ppm * 1e-6)).ceil() as u64
-    }
+/// The host time at which an MCU `ppm` fast reads `device_us`.
+fn host_us(device_us: u64, ppm: f64) -> u64 {
+    (device_us as f64 / (1.0 + ppm * 1e-6)).ceil() as u64
 }
 
 impl Monotonic for SimTimer {
     fn now(&mut self) -> Micros {
         let t = self.time.us() + TIMER_READ_US;
         self.time.set_us(t);
-        Micros(self.device_us(t))
+        Micros(device_us(t, self.ppm))
     }
 }
 
@@ -359,11 +357,7 @@ impl FilPort {
             if now >= until_us {
                 return;
             }
-            let timer = SimTimer {
-                time: self.time.clone(),
-                ppm: self.ppm,
-            };
-            let next = timer.host_us(self.firmware.next_tick().0).max(now + 1);
+            let next = host_us(self.firmware.next_tick().0, self.ppm).max(now + 1);
             // Wake at the next tick or sooner when host bytes are waiting.
             let wake = if self.pipe.borrow().to_device.is_empty() {
                 next.min(until_us)

@@ -304,14 +304,7 @@ impl<T: Transport> ProtocolBus<T> {
     fn reading(&self, reg: &Register) -> Reading {
         let byte = self.reply.error();
         let error = (byte != 0).then(|| ServoError::from_byte(self.config.protocol, byte));
-        let data = self.reply.data();
-        match reg.decode(data, self.config.protocol.byte_order()) {
-            Ok(v) if data.len() == reg.size as usize => Reading::Position {
-                ticks: Ticks(v),
-                error,
-            },
-            _ => error.map_or(Reading::Missing, Reading::Refused),
-        }
+        reading_of(reg, self.config.protocol, self.reply.data(), error)
     }
 
     /// Move the buffered replies from servos in `ids` into `out` (first reply per servo);
@@ -413,13 +406,7 @@ impl<T: Transport> ProtocolBus<T> {
                 self.stats.alerts += 1;
             }
             let error = (!error.is_ok()).then_some(ServoError::Dxl2(error));
-            out[i] = match reg.decode(data, self.config.protocol.byte_order()) {
-                Ok(v) if data.len() == size => Reading::Position {
-                    ticks: Ticks(v),
-                    error,
-                },
-                _ => error.map_or(Reading::Missing, Reading::Refused),
-            };
+            out[i] = reading_of(reg, self.config.protocol, data, error);
         }
         Ok(())
     }
@@ -675,6 +662,23 @@ impl<T: Transport> ProtocolBus<T> {
             firmware: Some(buf[fw_at]),
             model: control_table::model_by_number(protocol, model_number),
         })
+    }
+}
+
+/// A reply's `data` and error bits as a position reading of register `reg`: a position
+/// where the data decodes, else the error bits, else nothing.
+fn reading_of(
+    reg: &Register,
+    protocol: Protocol,
+    data: &[u8],
+    error: Option<ServoError>,
+) -> Reading {
+    match reg.decode(data, protocol.byte_order()) {
+        Ok(v) if data.len() == reg.size as usize => Reading::Position {
+            ticks: Ticks(v),
+            error,
+        },
+        _ => error.map_or(Reading::Missing, Reading::Refused),
     }
 }
 

@@ -140,7 +140,7 @@ fn twisted_frames_are_counted_and_pulled_before_the_robot() {
         stats.scored_frames.load(Ordering::Relaxed),
         150 + 75 * (windows - 1)
     );
-    let line = pamd::live::status::line(&stats, &progress, LiveMode::Lookahead, 0.0);
+    let line = pamd::live::status::line(&stats, &progress, LiveMode::Lookahead, 0.0, false);
     assert!(line.contains(&format!("implausible {windows}/")), "{line}");
     let summary = pamd::live::status::plausibility_summary(&stats, threshold.0).unwrap();
     assert!(summary.contains(&format!("{windows} of")), "{summary}");

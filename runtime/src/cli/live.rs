@@ -309,6 +309,9 @@ pub fn run_with(
         report.wake_late_us.p99,
         report.wake_late_us.max
     );
+    if let Some(line) = crate::live::status::music_summary(&stats) {
+        eprintln!("music: {line}");
+    }
     if let Some(line) = crate::live::status::sync_summary(&stats) {
         eprintln!("beat sync: {line}");
     }

@@ -126,6 +126,12 @@ impl StreamingExtractor {
         Ok(())
     }
 
+    /// Restarts the beat tracker ([`BeatTracker::restart`]): the music stopped, and the
+    /// next is another song.
+    pub fn restart_tracking(&mut self) {
+        self.tracker.restart();
+    }
+
     /// The beat tracker fed by this stream's onset envelope and its kick and snare bands.
     pub fn tracker(&self) -> &BeatTracker {
         &self.tracker

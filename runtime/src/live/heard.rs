@@ -12,4 +12,7 @@ pub struct Heard<'a> {
     pub envelope: &'a [f32],
     /// The beat tracker's period, frames, once it has a tempo.
     pub beat_period_frames: Option<f64>,
+    /// First frame of the music heard now ([`super::segments`]): its beats are re-tracked,
+    /// and its tempo taken, from there on.
+    pub since: usize,
 }

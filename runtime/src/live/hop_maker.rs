@@ -30,7 +30,7 @@ use crate::retarget::stance::{StanceHistory, StanceReference};
 use crate::retarget::{LegMode, Options, Retargeter};
 use crate::retime::{BeatSync, Synced};
 use crate::rhythm::Bpm;
-use crate::rhythm::retrack::{RetrackTempo, retrack};
+use crate::rhythm::retrack::{RetrackTempo, retrack_since};
 use crate::robot::Robot;
 use glam::Vec3;
 
@@ -123,8 +123,9 @@ pub struct HopMaker {
     legs: LegMode,
     /// Re-track the heard beats with hindsight before each window ([`crate::rhythm::retrack`]).
     retrack: bool,
-    /// The tempo they are re-tracked at.
+    /// The tempo they are re-tracked at, over the music heard since `segment`.
     retrack_tempo: RetrackTempo,
+    segment: usize,
     /// Ease the gap at each seam ([`super::seam`]).
     ease_seams: bool,
     /// The next window's first frames, inpainted: the last frames played and the frames
@@ -174,6 +175,7 @@ impl HopMaker {
             legs: config.legs,
             retrack: config.retrack_beats,
             retrack_tempo: RetrackTempo::default(),
+            segment: 0,
             ease_seams: config.ease_seams,
             keep: Vec::new(),
             stance: StanceHistory::new(STANCE_HISTORY_FRAMES),
@@ -256,14 +258,22 @@ impl HopMaker {
             let tracker = heard
                 .beat_period_frames
                 .map(|p| Bpm::from_period(p, FRAME_RATE));
-            let tempo = self.retrack_tempo.tempo(heard.envelope, tracker);
+            if heard.since != self.segment {
+                self.segment = heard.since;
+                self.retrack_tempo = RetrackTempo::default();
+            }
+            let since = heard.since.min(heard.envelope.len());
+            let tempo = self.retrack_tempo.tempo(&heard.envelope[since..], tracker);
             // The bars ahead are predicted at the tempo the heard beats are re-tracked at,
             // so the beats they copy stay in phase.
             let heard = Heard {
                 beat_period_frames: tempo.map(|b| b.period_frames(FRAME_RATE)),
                 ..heard
             };
-            (heard, tempo.map(|b| retrack(heard.envelope, b)))
+            (
+                heard,
+                tempo.map(|b| retrack_since(heard.envelope, since, b)),
+            )
         } else {
             (heard, None)
         };
@@ -534,6 +544,7 @@ mod tests {
             rows,
             envelope: &envelope,
             beat_period_frames: Some(BEAT_PERIOD as f64),
+            since: 0,
         };
         maker.make(heard, poses, angles).expect("hop")
     }

@@ -1,6 +1,8 @@
 //! The output loop's side of live mode: retargeted frames arrive in hops from the generation
 //! thread and are looked up by time without blocking, allocating or freeing.
 
+use super::idle::{Blend, IdleCycle};
+use super::presence::Transition;
 use super::stages::LiveError;
 use crate::clock::MusicClock;
 use crate::playback::{Target, Targets};
@@ -47,6 +49,21 @@ pub struct HopBuffer {
     slots: [Option<Hop>; HOP_SLOTS],
     done: Option<Result<(), LiveError>>,
     end_frame: usize,
+    presence: Option<PresenceSide>,
+}
+
+/// The idle sway the dance is blended with while there is no music ([`super::idle`]).
+#[derive(Debug)]
+struct PresenceSide {
+    idle: IdleCycle,
+    changes: Receiver<Transition>,
+    /// The next change, once received, until the frames played reach it.
+    next: Option<Transition>,
+    dancing: bool,
+    blend: Blend,
+    last_t: Option<f64>,
+    /// The idle angles of the current tick.
+    scratch: Vec<f32>,
 }
 
 impl HopBuffer {
@@ -73,7 +90,30 @@ impl HopBuffer {
             slots: [const { None }; HOP_SLOTS],
             done: None,
             end_frame: 0,
+            presence: None,
         }
+    }
+
+    /// Blend the dance with `idle` as the presence `changes` say ([`super::presence`]): the
+    /// robot sways while there is no music (and before the first hop, which without this
+    /// holds the robot still), and the dance eases in over [`super::idle::BLEND_S`] from
+    /// the frame the music is heard again.
+    pub fn with_presence(mut self, idle: IdleCycle, changes: Receiver<Transition>) -> Self {
+        self.presence = Some(PresenceSide {
+            idle,
+            changes,
+            next: None,
+            dancing: false,
+            blend: Blend::idle(),
+            last_t: None,
+            scratch: vec![0.0; self.joints.len()],
+        });
+        self
+    }
+
+    /// Whether only the idle sway is playing.
+    pub fn is_idle(&self) -> bool {
+        self.presence.as_ref().is_some_and(|p| p.blend.is_idle())
     }
 
     /// Music time at which the dance began (after the loop's soft start), seconds.
@@ -156,8 +196,14 @@ impl Targets for HopBuffer {
         &self.joints
     }
 
-    fn first(&mut self, _out: &mut [f32]) -> bool {
-        false
+    fn first(&mut self, out: &mut [f32]) -> bool {
+        match &self.presence {
+            Some(p) => {
+                p.idle.at(0.0, out);
+                true
+            }
+            None => false,
+        }
     }
 
     fn at(&mut self, t: f64, out: &mut [f32]) -> Target {
@@ -171,12 +217,43 @@ impl Targets for HopBuffer {
         if self.done.is_some() && i + 1 >= self.end_frame {
             return Target::Ended;
         }
-        let frame = if x < 0.0 { None } else { self.frame(i) };
-        let Some(a) = frame else {
-            self.held_after_first += u64::from(self.served_any);
-            return Target::Late;
+        let served = x >= 0.0 && self.interpolate(i, (x - i as f64) as f32, out);
+        let mut presence = self.presence.take();
+        let target = match &mut presence {
+            Some(p) if served => {
+                p.update(t, x, true);
+                p.idle.at(x, &mut p.scratch);
+                p.blend.mix(&p.scratch, out);
+                Target::Ready
+            }
+            Some(p) if p.blend.is_idle() => {
+                p.update(t, x, false);
+                p.idle.at(x, out);
+                Target::Ready
+            }
+            _ if served => Target::Ready,
+            p => {
+                // Held: the blend waits with the robot.
+                if let Some(p) = p {
+                    p.last_t = Some(t);
+                }
+                self.held_after_first += u64::from(self.served_any);
+                Target::Late
+            }
         };
-        let w = (x - i as f64) as f32;
+        self.served_any |= served;
+        self.presence = presence;
+        target
+    }
+}
+
+impl HopBuffer {
+    /// Frame `i` and the next, `w` of the way between them, into `out`; false when frame
+    /// `i` has not come.
+    fn interpolate(&self, i: usize, w: f32, out: &mut [f32]) -> bool {
+        let Some(a) = self.frame(i) else {
+            return false;
+        };
         match self.frame(i + 1) {
             Some(b) => {
                 for ((o, a), b) in out.iter_mut().zip(a).zip(b) {
@@ -185,8 +262,30 @@ impl Targets for HopBuffer {
             }
             None => out.copy_from_slice(a),
         }
-        self.served_any = true;
-        Target::Ready
+        true
+    }
+}
+
+impl PresenceSide {
+    /// Takes the changes the frames played have reached (frame time `x`) and moves the
+    /// blend over the time since the last tick toward the dance, if there is music and a
+    /// dance frame to show.
+    fn update(&mut self, t: f64, x: f64, has_dance: bool) {
+        loop {
+            if self.next.is_none() {
+                self.next = self.changes.try_recv().ok();
+            }
+            match self.next {
+                Some(change) if change.frame as f64 <= x => {
+                    self.dancing = change.to.is_music();
+                    self.next = None;
+                }
+                _ => break,
+            }
+        }
+        let dt = self.last_t.map_or(0.0, |last| t - last);
+        self.last_t = Some(t);
+        self.blend.advance(dt, self.dancing && has_dance);
     }
 }
 
@@ -194,6 +293,7 @@ impl Targets for HopBuffer {
 mod tests {
     use super::*;
     use crate::clock::{ManualClock, SystemClock};
+    use crate::live::idle::BLEND_S;
     use crossbeam_channel::bounded;
     use std::sync::Arc;
 
@@ -241,6 +341,80 @@ mod tests {
             1,
             "the late frame 9, not the wait for frame 0"
         );
+    }
+
+    #[test]
+    fn sways_idle_until_the_music_and_eases_between_dance_and_idle() {
+        use crate::live::presence::Presence;
+        let robot = crate::robot::load("op3").expect("op3");
+        let joints: Vec<String> = robot.joints.iter().map(|j| j.name.clone()).collect();
+        let n = joints.len();
+        let idle = IdleCycle::new(&robot, crate::retarget::LegMode::Stance);
+        let (tx, rx) = bounded(8);
+        let (back, _spent) = bounded(8);
+        let (changes_tx, changes) = bounded(8);
+        let clock = ManualClock::new();
+        let music = MusicClock::start(Arc::new(clock.clone()));
+        let mut buf =
+            HopBuffer::new(joints, 30.0, 0.0, music, rx, back).with_presence(idle.clone(), changes);
+        let (mut out, mut want) = (vec![0.0f32; n], vec![0.0f32; n]);
+        assert!(buf.first(&mut out));
+        // Listening, no hop yet: the idle sway, served as a target.
+        assert_eq!(buf.at(0.0, &mut out), Target::Ready);
+        idle.at(0.0, &mut want);
+        assert_eq!(out, want);
+        // Dance frames 0.. hold 0.5 rad on every joint; music from frame 30 (1 s).
+        tx.send(HopMessage::Hop(Hop {
+            start_frame: 0,
+            angles: vec![0.5; 300 * n],
+        }))
+        .unwrap();
+        changes_tx
+            .send(Transition {
+                frame: 30,
+                to: Presence::Music,
+            })
+            .unwrap();
+        let weight = |buf: &mut HopBuffer, t: f64, out: &mut Vec<f32>, want: &mut Vec<f32>| {
+            assert_eq!(buf.at(t, out), Target::Ready);
+            idle.at(t * 30.0, want);
+            let j = (0..n).max_by(|&a, &b| (0.5 - want[a]).abs().total_cmp(&(0.5 - want[b]).abs()));
+            let j = j.unwrap();
+            (out[j] - want[j]) / (0.5 - want[j])
+        };
+        let mut t = 0.0;
+        while t < 0.985 {
+            t += 0.01;
+            assert!(
+                weight(&mut buf, t, &mut out, &mut want).abs() < 1e-4,
+                "idle at {t}"
+            );
+        }
+        // Half way through the blend's second, and all dance after it.
+        while t < 1.0 + BLEND_S / 2.0 - 1e-9 {
+            t += 0.01;
+            weight(&mut buf, t, &mut out, &mut want);
+        }
+        let half = weight(&mut buf, t, &mut out, &mut want);
+        assert!((0.4..0.6).contains(&half), "{half}");
+        while t < 2.5 {
+            t += 0.01;
+            weight(&mut buf, t, &mut out, &mut want);
+        }
+        assert!((weight(&mut buf, t, &mut out, &mut want) - 1.0).abs() < 1e-4);
+        // Silence from frame 90 (3 s): back to idle within the blend's time.
+        changes_tx
+            .send(Transition {
+                frame: 90,
+                to: Presence::Silent,
+            })
+            .unwrap();
+        while t < 3.0 + BLEND_S + 0.05 {
+            t += 0.01;
+            weight(&mut buf, t, &mut out, &mut want);
+        }
+        assert!(buf.is_idle());
+        assert!(weight(&mut buf, t, &mut out, &mut want).abs() < 1e-4);
     }
 
     #[test]

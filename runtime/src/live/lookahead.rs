@@ -101,6 +101,7 @@ mod tests {
             rows,
             envelope,
             beat_period_frames: Some(5.0),
+            since: 0,
         }
     }
 
@@ -181,6 +182,7 @@ mod tests {
             rows: &rows,
             envelope: &envelope,
             beat_period_frames: Some(11.0),
+            since: 0,
         };
         let retracked = Retracked {
             from: 0,

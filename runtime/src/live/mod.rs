@@ -11,13 +11,16 @@ pub mod generator;
 pub mod heard;
 pub mod hop_maker;
 pub mod hops;
+pub mod idle;
 pub mod lookahead;
 pub mod loop_model;
 pub mod model_windows;
 pub mod pipeline;
 pub mod plausibility;
+pub mod presence;
 pub mod replay;
 pub mod seam;
+pub mod segments;
 pub mod stages;
 pub mod status;
 

@@ -8,7 +8,9 @@ use super::config::LiveConfig;
 use super::generator::WindowGenerator;
 use super::hop_maker::{HopMaker, HopReport};
 use super::hops::{HOP_SLOTS, Hop, HopBuffer, HopMessage};
+use super::idle::IdleCycle;
 use super::plausibility::PlausibilityMonitor;
+use super::presence::{Presence, Transition};
 use super::stages::{FeatureStage, GenerationStage, HeardUpdate, LiveError, Next, centi_bpm};
 use crate::audio::live::{LiveAudio, LiveEvent};
 use crate::clock::MusicClock;
@@ -49,6 +51,16 @@ pub struct LiveStats {
     pub sync_beats: AtomicU64,
     /// Of those, beats a speed minimum was moved onto (or already on).
     pub synced_beats: AtomicU64,
+    /// Whether music is playing ([`Presence::code`]).
+    pub presence: AtomicU64,
+    /// Changes of presence, in all.
+    pub presence_changes: AtomicU64,
+    /// The input's RMS level, hundredths of a dB above -200 dBFS.
+    pub level_centi_db: AtomicU64,
+    /// Samples at full scale, in all.
+    pub clipped_samples: AtomicU64,
+    /// Segments of heard music begun after the first: songs after silence, tempo changes.
+    pub segments: AtomicU64,
 }
 
 impl LiveStats {
@@ -58,6 +70,16 @@ impl LiveStats {
             0 => None,
             v => Some((v as f64 - 1e6) / 1000.0),
         }
+    }
+
+    /// Whether music is playing.
+    pub fn presence(&self) -> Presence {
+        Presence::from_code(self.presence.load(Ordering::Relaxed))
+    }
+
+    /// The input's RMS level, dBFS.
+    pub fn level_db(&self) -> f64 {
+        self.level_centi_db.load(Ordering::Relaxed) as f64 / 100.0 - 200.0
     }
 
     /// Tempo, BPM.
@@ -130,6 +152,7 @@ pub fn start_monitored(
     let (rows_tx, rows_rx) = bounded::<FeatureMessage>(256);
     let (hops_tx, hops_rx) = bounded::<HopMessage>(HOP_SLOTS);
     let (recycle_tx, recycle_rx) = bounded::<Vec<f32>>(HOP_SLOTS * 2 + 2);
+    let (changes_tx, changes_rx) = bounded::<Transition>(PRESENCE_SLOTS);
     let joints: Vec<String> = robot.joints.iter().map(|j| j.name.clone()).collect();
     let targets = HopBuffer::new(
         joints,
@@ -138,12 +161,13 @@ pub fn start_monitored(
         music.clone(),
         hops_rx,
         recycle_tx,
-    );
+    )
+    .with_presence(IdleCycle::new(&robot, config.legs), changes_rx);
 
     let s = Arc::clone(&stats);
     let features = std::thread::Builder::new()
         .name("pamd-live-features".into())
-        .spawn(move || features_thread(&audio_rx, &rows_tx, &s, config.tracker))?;
+        .spawn(move || features_thread(&audio_rx, &rows_tx, &changes_tx, &s, config.tracker))?;
     let s = Arc::clone(&stats);
     let generation = std::thread::Builder::new()
         .name("pamd-live-generate".into())
@@ -167,9 +191,14 @@ pub fn start_monitored(
     })
 }
 
+/// Presence changes in flight to the output side at once; the gates hold each state for a
+/// third of a second at least, so the output loop takes them long before this fills.
+const PRESENCE_SLOTS: usize = 16;
+
 fn features_thread(
     audio: &Receiver<LiveEvent>,
     rows_tx: &Sender<FeatureMessage>,
+    changes_tx: &Sender<Transition>,
     stats: &LiveStats,
     tracker: TrackerConfig,
 ) {
@@ -178,11 +207,23 @@ fn features_thread(
     // Publish the counters; send the update if it carries news. False once the generation
     // thread has gone.
     let mut publish = |update: HeardUpdate| -> bool {
-        if let Some(bpm) = update.tempo {
-            stats
-                .tempo_centi_bpm
-                .store(centi_bpm(bpm), Ordering::Relaxed);
+        let bpm = update.tempo.map_or(0, centi_bpm);
+        stats.tempo_centi_bpm.store(bpm, Ordering::Relaxed);
+        for &change in &update.changes {
+            // Full only if the output loop has stopped taking them: it has ended.
+            let _ = changes_tx.try_send(change);
+            stats.presence_changes.fetch_add(1, Ordering::Relaxed);
         }
+        stats
+            .presence
+            .store(update.presence.code(), Ordering::Relaxed);
+        stats.level_centi_db.store(
+            ((f64::from(update.level.rms_db) + 200.0).max(0.0) * 100.0) as u64,
+            Ordering::Relaxed,
+        );
+        stats
+            .clipped_samples
+            .store(update.level.clipped, Ordering::Relaxed);
         stats.beats.store(update.beats as u64, Ordering::Relaxed);
         stats
             .confidence_milli
@@ -191,7 +232,7 @@ fn features_thread(
             .feature_frames
             .store(update.frames as u64, Ordering::Relaxed);
         let news = update.is_news(tempo);
-        tempo = update.tempo.or(tempo);
+        tempo = update.tempo;
         !news || rows_tx.send(FeatureMessage::Heard(update)).is_ok()
     };
     let end = loop {
@@ -242,7 +283,12 @@ impl Generation {
             match self.stage.next(self.music.now_s()) {
                 Next::Wait(seconds) => match rows_rx.recv_timeout(Duration::from_secs_f64(seconds))
                 {
-                    Ok(FeatureMessage::Heard(update)) => self.stage.hear(update),
+                    Ok(FeatureMessage::Heard(update)) => {
+                        self.stage.hear(update);
+                        self.stats
+                            .segments
+                            .store(self.stage.segments().changes() as u64, Ordering::Relaxed);
+                    }
                     Ok(FeatureMessage::Ended(end)) => self.stage.end(end),
                     Err(RecvTimeoutError::Timeout) => {}
                     Err(RecvTimeoutError::Disconnected) => {

@@ -10,6 +10,8 @@ use std::borrow::BorrowMut;
 use super::Heard;
 use super::config::{LiveConfig, LiveMode};
 use super::hop_maker::{HopError, HopMaker, HopReport};
+use super::presence::{InputLevel, Presence, PresenceGate, Transition};
+use super::segments::Segments;
 use crate::features::{FRAME_RATE, FeatureError, FeatureRow, StreamingExtractor};
 use crate::motion::Pose;
 use crate::rhythm::{Bpm, TrackerConfig};
@@ -32,12 +34,22 @@ pub struct HeardUpdate {
     pub confidence: f64,
     /// Feature rows emitted, in all.
     pub frames: usize,
+    /// Whether music is playing, after this update.
+    pub presence: Presence,
+    /// The changes of presence in this update, in order.
+    pub changes: Vec<Transition>,
+    /// The input's level and pulse.
+    pub level: InputLevel,
 }
 
 impl HeardUpdate {
-    /// Whether it carries music (rows or envelope) or a new tempo beside `tempo`.
+    /// Whether it carries music (rows or envelope), a change of presence, or a new tempo
+    /// beside `tempo`.
     pub fn is_news(&self, tempo: Option<Bpm>) -> bool {
-        !self.rows.is_empty() || !self.envelope.is_empty() || self.tempo != tempo
+        !self.rows.is_empty()
+            || !self.envelope.is_empty()
+            || !self.changes.is_empty()
+            || self.tempo != tempo
     }
 }
 
@@ -66,11 +78,13 @@ pub enum LiveError {
     },
 }
 
-/// Audio at the feature rate in, heard music out: the streaming extractor and its beat
-/// tracker.
+/// Audio at the feature rate in, heard music out: the streaming extractor, its beat
+/// tracker, and the presence gates ([`super::presence`]). When the music stops the tracker
+/// restarts, so the next song's tempo is found afresh.
 #[derive(Debug)]
 pub struct FeatureStage {
     extractor: StreamingExtractor,
+    gate: PresenceGate,
     rows: Vec<FeatureRow>,
     envelope_sent: usize,
 }
@@ -80,6 +94,7 @@ impl FeatureStage {
     pub fn new(tracker: TrackerConfig) -> Self {
         FeatureStage {
             extractor: StreamingExtractor::new(tracker),
+            gate: PresenceGate::default(),
             rows: Vec::new(),
             envelope_sent: 0,
         }
@@ -88,21 +103,27 @@ impl FeatureStage {
     /// Hear `samples` (mono, [`crate::features::SAMPLE_RATE`]).
     pub fn push(&mut self, samples: &[f32]) -> Result<HeardUpdate, FeatureError> {
         self.extractor.push(samples, &mut self.rows)?;
-        Ok(self.update())
+        Ok(self.update(samples))
     }
 
     /// The stream ended: the last rows.
     pub fn finish(&mut self) -> Result<HeardUpdate, FeatureError> {
         self.extractor.finish(&mut self.rows)?;
-        Ok(self.update())
+        Ok(self.update(&[]))
     }
 
-    fn update(&mut self) -> HeardUpdate {
+    fn update(&mut self, samples: &[f32]) -> HeardUpdate {
         let envelope = self
             .extractor
             .onset_envelope_from(self.envelope_sent)
             .to_vec();
         self.envelope_sent += envelope.len();
+        self.gate.push_envelope(&envelope);
+        let mut changes = Vec::new();
+        self.gate.push_samples(samples, &mut changes);
+        if changes.last().is_some_and(|c| !c.to.is_music()) {
+            self.extractor.restart_tracking();
+        }
         let tracker = self.extractor.tracker();
         HeardUpdate {
             rows: std::mem::take(&mut self.rows),
@@ -111,7 +132,15 @@ impl FeatureStage {
             beats: tracker.beats().len(),
             confidence: tracker.confidence(),
             frames: self.extractor.emitted(),
+            presence: self.gate.presence(),
+            changes,
+            level: self.gate.level(),
         }
+    }
+
+    /// The beat tracker, with every beat it announced.
+    pub fn tracker(&self) -> &crate::rhythm::BeatTracker {
+        self.extractor.tracker()
     }
 }
 
@@ -135,6 +164,7 @@ pub struct GenerationStage<M> {
     rows: Vec<FeatureRow>,
     envelope: Vec<f32>,
     tempo: Option<Bpm>,
+    segments: Segments,
     ended: Option<Result<(), LiveError>>,
 }
 
@@ -147,6 +177,7 @@ impl<M: BorrowMut<HopMaker>> GenerationStage<M> {
             rows: Vec::new(),
             envelope: Vec::new(),
             tempo: None,
+            segments: Segments::default(),
             ended: None,
         }
     }
@@ -157,13 +188,22 @@ impl<M: BorrowMut<HopMaker>> GenerationStage<M> {
             mut rows,
             mut envelope,
             tempo,
+            changes,
             ..
         } = update;
         self.rows.append(&mut rows);
         self.envelope.append(&mut envelope);
-        if tempo.is_some() {
+        // The tracker restarts when the music stops: its last tempo is the last song's.
+        if tempo.is_some() || changes.iter().any(|c| !c.to.is_music()) {
             self.tempo = tempo;
         }
+        self.segments
+            .hear(self.envelope.len(), self.tempo, &changes);
+    }
+
+    /// Where the music heard now began ([`Segments`]).
+    pub fn segments(&self) -> &Segments {
+        &self.segments
     }
 
     /// The music ended (`Ok`) or its stages failed; the first end counts.
@@ -236,6 +276,7 @@ impl<M: BorrowMut<HopMaker>> GenerationStage<M> {
             rows: &self.rows,
             envelope: &self.envelope,
             beat_period_frames: self.tempo.map(beat_period_frames),
+            since: self.segments.start(),
         };
         let maker = self.maker.borrow_mut();
         let hop = maker.next_hop();

@@ -4,6 +4,7 @@
 
 use super::config::LiveMode;
 use super::pipeline::LiveStats;
+use super::presence::{Presence, TOO_QUIET_DB};
 use crate::playback::LoopProgress;
 use std::io::{IsTerminal, Write};
 use std::sync::Arc;
@@ -11,8 +12,36 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-/// One status line from the counters.
-pub fn line(stats: &LiveStats, progress: &LoopProgress, mode: LiveMode, delay_s: f64) -> String {
+/// What the robot does and how loud the input is: "dancing | input -23 dBFS", or
+/// "no music: idling | input -61 dBFS (too quiet)"; `clipping` when samples reached full
+/// scale since the last line.
+pub fn input(stats: &LiveStats, clipping: bool) -> String {
+    let presence = stats.presence();
+    let doing = match presence {
+        Presence::Music => "dancing".to_string(),
+        Presence::Listening => "listening".to_string(),
+        other => format!("{}: idling", other.describe()),
+    };
+    let level = stats.level_db();
+    let gain = if clipping {
+        " (clipping: turn the input down)"
+    } else if level < f64::from(TOO_QUIET_DB) {
+        " (too quiet)"
+    } else {
+        ""
+    };
+    format!("{doing} | input {level:.0} dBFS{gain}")
+}
+
+/// One status line from the counters; `clipping` as [`input`] takes it.
+pub fn line(
+    stats: &LiveStats,
+    progress: &LoopProgress,
+    mode: LiveMode,
+    delay_s: f64,
+    clipping: bool,
+) -> String {
+    let input = input(stats, clipping);
     let tempo = stats
         .tempo()
         .map_or("tempo -".to_string(), |t| format!("tempo {t:.1} BPM"));
@@ -52,7 +81,7 @@ pub fn line(stats: &LiveStats, progress: &LoopProgress, mode: LiveMode, delay_s:
         format!(" | bus slow: skipped {missed} ticks, {lost} replies lost, reading every {every}")
     };
     format!(
-        "{tempo} | beats {} (conf {conf:.2}) | {latency} | {headroom} | windows {} ({:.0} ms) | jitter {} µs (max {:.1} ms) | held {}{sync}{plausibility}{bus}",
+        "{input} | {tempo} | beats {} (conf {conf:.2}) | {latency} | {headroom} | windows {} ({:.0} ms) | jitter {} µs (max {:.1} ms) | held {}{sync}{plausibility}{bus}",
         stats.beats.load(Ordering::Relaxed),
         stats.windows.load(Ordering::Relaxed),
         stats.last_generation_us.load(Ordering::Relaxed) as f64 / 1000.0,
@@ -70,6 +99,21 @@ pub fn plausibility_summary(stats: &LiveStats, threshold_rad: f32) -> Option<Str
             "plausibility: {} of {scored} generated frames past the pose prior's {threshold_rad:.3} rad ({} pulled toward the last plausible pose)",
             stats.implausible_frames.load(Ordering::Relaxed),
             stats.pulled_frames.load(Ordering::Relaxed)
+        )
+    })
+}
+
+/// The music's comings and goings for the closing summary: how often it stopped, how many
+/// songs or tempi followed, samples clipped; `None` when it played throughout, unclipped.
+pub fn music_summary(stats: &LiveStats) -> Option<String> {
+    let changes = stats.presence_changes.load(Ordering::Relaxed);
+    // The first change is the music's start.
+    let stops = changes / 2;
+    let segments = stats.segments.load(Ordering::Relaxed);
+    let clipped = stats.clipped_samples.load(Ordering::Relaxed);
+    (stops > 0 || segments > 0 || clipped > 0).then(|| {
+        format!(
+            "stopped {stops} times (idled meanwhile); {segments} new songs or tempi followed; {clipped} samples clipped"
         )
     })
 }
@@ -107,13 +151,17 @@ pub fn spawn(
             let tty = std::io::stderr().is_terminal();
             let every = if tty { 1 } else { LOG_EVERY_TICKS };
             let mut tick = 0u32;
+            let mut clipped = 0;
             while !stop.load(Ordering::Relaxed) {
                 std::thread::sleep(TERMINAL_EVERY);
                 tick += 1;
                 if !tick.is_multiple_of(every) {
                     continue;
                 }
-                let text = line(&stats, &progress, mode, delay_s);
+                let now_clipped = stats.clipped_samples.load(Ordering::Relaxed);
+                let clipping = now_clipped > clipped;
+                clipped = now_clipped;
+                let text = line(&stats, &progress, mode, delay_s, clipping);
                 let mut err = std::io::stderr().lock();
                 let _ = if tty {
                     write!(err, "\r\x1b[2K{text}")

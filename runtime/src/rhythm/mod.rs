@@ -185,6 +185,17 @@ impl BeatTracker {
         Some(beat)
     }
 
+    /// Forgets the tempo, the phase and the music's start, as after silence: the next music
+    /// is tracked afresh, not held to the last song's tempo. The beats announced are kept.
+    pub fn restart(&mut self) {
+        self.history.clear();
+        self.estimator = TempoEstimator::new(self.config.tempo, self.config.frame_rate);
+        self.phase.reset();
+        self.tempo = None;
+        self.recent_periods.clear();
+        self.music_start = None;
+    }
+
     /// The current tempo, once one is found.
     pub fn tempo(&self) -> Option<Bpm> {
         self.tempo.map(|t| t.bpm)
@@ -348,6 +359,24 @@ mod tests {
         let frames = pattern([0.0, 3.0, 1.2], [4.0, 0.0, 1.0]);
         let (on, n) = on_the_beat(&frames);
         assert!(n >= 30 && on == n, "{on} of {n} beats on the beat");
+    }
+
+    #[test]
+    fn after_a_restart_the_next_tempo_is_found_afresh() {
+        let mut tr = BeatTracker::default();
+        for v in click_track(90.0, 20.0, 3.0) {
+            tr.push(BandOnsets::uniform(v));
+        }
+        assert!((tr.tempo().unwrap().0 / 90.0 - 1.0).abs() < 0.02);
+        let before = tr.beats().len();
+        tr.restart();
+        assert!(tr.tempo().is_none() && tr.music_start().is_none());
+        for v in click_track(130.0, 12.0, 5.0) {
+            tr.push(BandOnsets::uniform(v));
+        }
+        let tempo = tr.tempo().unwrap().0;
+        assert!((tempo / 130.0 - 1.0).abs() < 0.02, "{tempo}");
+        assert!(tr.beats().len() > before);
     }
 
     #[test]

@@ -83,8 +83,14 @@ impl Retracked {
 /// Re-tracks the beats of the onset `envelope` heard so far (frames from the music's start,
 /// at [`FRAME_RATE`]) at `tempo`.
 pub fn retrack(envelope: &[f32], tempo: Bpm) -> Retracked {
+    retrack_since(envelope, 0, tempo)
+}
+
+/// [`retrack`] of the envelope from frame `since` on only: the music before it was another
+/// song or another tempo.
+pub fn retrack_since(envelope: &[f32], since: usize, tempo: Bpm) -> Retracked {
     let until = envelope.len();
-    let from = until.saturating_sub(RETRACK_FRAMES);
+    let from = until.saturating_sub(RETRACK_FRAMES).max(since.min(until));
     let beats = beat_track_to_end(&envelope[from..], tempo.0, FRAME_RATE, BEAT_TIGHTNESS)
         .into_iter()
         .map(|b| b + from)
@@ -141,6 +147,20 @@ mod tests {
             r.beats.last(),
             Some(&(env.len() - 1 - (env.len() - 1 - 7) % 20))
         );
+    }
+
+    #[test]
+    fn re_tracking_since_a_frame_leaves_the_music_before_it() {
+        let mut env = pulses(400, 13, 2);
+        env.extend(pulses(300, 20, 7));
+        let r = retrack_since(&env, 400, Bpm(90.0));
+        assert_eq!((r.from, r.until), (400, 700));
+        assert!(
+            r.beats.iter().all(|&b| b >= 400 && (b - 400) % 20 == 7),
+            "{:?}",
+            r.beats
+        );
+        assert!(retrack_since(&env, 900, Bpm(90.0)).beats.is_empty());
     }
 
     #[test]

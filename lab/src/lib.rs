@@ -4,3 +4,4 @@
 
 pub mod offline;
 pub mod seeds;
+pub mod servos;

@@ -12,6 +12,7 @@
 //! - [`retarget`]: SMPL motion onto a robot's joints, inside its limits;
 //! - [`playback`]: the fixed-rate output loop that plays a trajectory on a bus;
 //! - [`live`]: live mode's threads: music in, windows generated, frames to the output loop;
+//! - [`latency`]: how late the robot moves after the music it hears (`pamd calibrate-latency`);
 //! - [`render`]: pictures of a dance and its robot (PNG, GIF, HTML);
 //! - [`eval`]: how good a dance is (beat alignment, foot contact, diversity, plausibility) and
 //!   how well a robot played it.
@@ -23,6 +24,7 @@ pub mod cli;
 pub mod clock;
 pub mod eval;
 pub mod features;
+pub mod latency;
 pub mod live;
 pub mod model;
 pub mod motion;

@@ -7,6 +7,7 @@ mod common;
 use std::path::Path;
 
 use pamd::audio::{FEATURE_RATE, load_mono};
+use pamd::eval::beat_f::f_measure;
 use pamd::features::{BEAT, Extractor, FRAME_RATE, HOP, StreamingExtractor};
 use pamd::rhythm::{Octave, TrackerConfig};
 
@@ -77,33 +78,6 @@ fn midi_truth(path: &Path) -> (f64, f64) {
     }
     let spq = tempo_us.unwrap_or(500_000) as f64 / 1e6;
     (60.0 / spq, first_tick as f64 / division * spq)
-}
-
-/// mir_eval.beat.f_measure: one-to-one matches within `window` seconds.
-fn f_measure(reference: &[f64], estimated: &[f64], window: f64) -> f64 {
-    if reference.is_empty() || estimated.is_empty() {
-        return 0.0;
-    }
-    let mut used = vec![false; estimated.len()];
-    let mut hits = 0;
-    for r in reference {
-        let best = estimated
-            .iter()
-            .enumerate()
-            .filter(|(j, e)| !used[*j] && (*e - r).abs() <= window)
-            .min_by(|a, b| (a.1 - r).abs().total_cmp(&(b.1 - r).abs()));
-        if let Some((j, _)) = best {
-            used[j] = true;
-            hits += 1;
-        }
-    }
-    let p = hits as f64 / estimated.len() as f64;
-    let r = hits as f64 / reference.len() as f64;
-    if p + r == 0.0 {
-        0.0
-    } else {
-        2.0 * p * r / (p + r)
-    }
 }
 
 /// The median gap between `beats`, seconds.

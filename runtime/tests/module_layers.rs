@@ -16,7 +16,8 @@ type Graph = BTreeMap<String, BTreeMap<String, PathBuf>>;
 /// where its dependencies put it; a dependency that points up is a cycle waiting to happen.
 const LAYERS: &[&str] = &[
     "units", "clock", "npy", "bus", "robot", "audio", "spectral", "rhythm", "features", "motion",
-    "retarget", "model", "eval", "retime", "sampler", "playback", "live", "render", "cli",
+    "retarget", "model", "eval", "retime", "sampler", "playback", "latency", "live", "render",
+    "cli",
 ];
 
 fn src() -> PathBuf {

@@ -28,7 +28,6 @@
 
 use anyhow::Context;
 use glam::Vec3;
-use pamd::bus::sim::SimTransport;
 use pamd::eval::bas::{BeatAlignment, beat_alignment};
 use pamd::eval::robot_beats::robot_alignment;
 use pamd::live::hop_maker::HopMaker;
@@ -37,13 +36,11 @@ use pamd::live::replay::replay;
 use pamd::live::{LiveConfig, LiveMode, SyncOn};
 use pamd::model::Threads;
 use pamd::motion::Fps;
-use pamd::playback::{Hooks, PlayConfig, Player, Recording, VirtualClock};
 use pamd::retarget::robot_fk::moving_points;
 use pamd::retarget::{Options, Retargeter, RobotTrajectory};
 use pamd::retime::{BeatSync, WHOLE_DANCE_SKATE_WEIGHT};
 use pamd::robot::Robot;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
 
 use pamd_lab::offline as common;
 use pamd_lab::seeds::bootstrap_ratio;
@@ -153,18 +150,7 @@ fn servo_bas(
     trajectory: &mut RobotTrajectory,
     beats: &[usize],
 ) -> anyhow::Result<BeatAlignment> {
-    let config = PlayConfig::default();
-    let ticks = ((trajectory.duration_s() + 25.0) * config.rate_hz) as usize;
-    let mut recording = Recording::with_capacity(robot.joints.len(), ticks);
-    let mut bus = robot.bus(SimTransport::new(robot.sim_bus()?))?;
-    let stop = AtomicBool::new(false);
-    let hooks = Hooks {
-        stop: &stop,
-        record: Some(&mut recording),
-        on_dance_start: None,
-    };
-    Player::new(robot, ticks).run(&mut bus, &mut VirtualClock, trajectory, &config, hooks)?;
-    let read = recording.read_back(robot, config.rate_hz, "robot_bas");
+    let read = pamd_lab::servos::play_on_sim(robot, trajectory, "robot_bas")?;
     Ok(robot_alignment(&read, robot, beats, 0)?)
 }
 
@@ -195,12 +181,7 @@ fn live_bas(
     }
     let live = replay(samples, &mut maker, config)?;
     if servos {
-        let n = robot.joints.len();
-        let columns: Vec<Vec<f32>> = (0..n)
-            .map(|j| live.angles.chunks(n).map(|frame| frame[j]).collect())
-            .collect();
-        let names = robot.joints.iter().map(|j| j.name.clone()).collect();
-        let mut trajectory = RobotTrajectory::from_columns(Fps::CONTRACT, names, &columns);
+        let mut trajectory = pamd_lab::servos::trajectory(robot, &live.angles);
         return servo_bas(robot, &mut trajectory, beats);
     }
     let points: Vec<_> = live

@@ -51,6 +51,10 @@ pub struct LiveArgs {
     /// beyond its new frames plus the features' 1.87 s latency; the rest is generation time).
     #[arg(long, default_value_t = 5.0)]
     delay: f64,
+    /// How late the robot moves after its goals, ms, as `pamd calibrate-latency` measured
+    /// it: every frame is sent this much earlier, so the robot moves on the beat.
+    #[arg(long, value_name = "MS", default_value_t = 0.0)]
+    latency_ms: f64,
     /// Leg mode of the retargeting.
     #[arg(long, value_enum, default_value_t = LegMode::Stance)]
     legs: LegMode,
@@ -222,6 +226,23 @@ pub fn run_with(
             args.delay
         );
     }
+    let latency_s = args.latency_ms / 1000.0;
+    if !(0.0..=crate::live::MAX_LATENCY_S).contains(&latency_s) {
+        bail!(
+            "--latency-ms must be 0 to {:.0} ms, got {}",
+            crate::live::MAX_LATENCY_S * 1000.0,
+            args.latency_ms
+        );
+    }
+    if args.mode == LiveMode::Delay && args.delay - latency_s < crate::live::MIN_DELAY_S {
+        bail!(
+            "--delay {} with --latency-ms {}: the frames would be sent {:.2} s behind the music, under the {:.2} s a window needs; raise --delay",
+            args.delay,
+            args.latency_ms,
+            args.delay - latency_s,
+            crate::live::MIN_DELAY_S
+        );
+    }
     let sync = super::sync_bounds(
         args.beat_sync_on.bounds(),
         args.beat_sync_rate,
@@ -240,6 +261,7 @@ pub fn run_with(
         sync_on: args.beat_sync_on,
         retrack_beats: !args.no_retrack,
         loop_rate_hz: args.rate,
+        latency_s,
         ..LiveConfig::default()
     };
     let stop = Arc::new(AtomicBool::new(false));

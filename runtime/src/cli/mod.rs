@@ -8,6 +8,7 @@ mod eval_cmd;
 mod features_cmd;
 mod generate;
 mod ids;
+mod latency_cmd;
 mod live;
 mod motion_cmd;
 mod out_file;
@@ -87,6 +88,8 @@ enum Command {
     Robot(robot_cmd::RobotArgs),
     /// Measure a robot's zero offsets and ranges by hand (torque off) into a robot file.
     Calibrate(calibrate::CalibrateArgs),
+    /// Measure how late the robot moves after the music it hears, for `pamd live --latency-ms`.
+    CalibrateLatency(latency_cmd::LatencyArgs),
     /// EDGE's 35 music features of a song (30 fps) to .npy or .csv.
     Features(features_cmd::FeaturesArgs),
     /// Beats of a song from the online tracker, fed as if live.
@@ -109,6 +112,7 @@ impl Cli {
                 | Command::Play(_)
                 | Command::Live(_)
                 | Command::Calibrate(_)
+                | Command::CalibrateLatency(_)
         )
     }
 }
@@ -127,6 +131,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Robots => robot_cmd::list(),
         Command::Robot(args) => robot_cmd::run(args),
         Command::Calibrate(args) => calibrate::run(args),
+        Command::CalibrateLatency(args) => latency_cmd::run(args),
         Command::Features(args) => features_cmd::run_features(args),
         Command::Beats(args) => features_cmd::run_beats(args),
         Command::Generate(args) => generate::run(args),

@@ -1,6 +1,7 @@
 //! Quality of a dance and of its playback, for `pamd eval` and live mode's monitor.
 //!
-//! One file a metric: [`bas`] (beat alignment and its chance level), [`pfc`] (EDGE's foot
+//! One file a metric: [`bas`] (beat alignment and its chance level), [`beat_f`] (beat
+//! tracking's F-measure), [`pfc`] (EDGE's foot
 //! contact), [`root_jitter`] (how hard and how fast the root accelerates), [`pelvis_flips`]
 //! (one-frame snaps of the body's heading), [`diversity`],
 //! [`plausibility`] (the pose prior's distances), [`tracking`] (a
@@ -11,6 +12,7 @@
 //! fixtures it wrote).
 
 pub mod bas;
+pub mod beat_f;
 pub mod dance;
 pub mod diversity;
 pub mod error;

@@ -43,6 +43,10 @@ impl SyncOn {
 /// ([`crate::features::StreamingExtractor`]); generation time comes on top.
 pub const MIN_DELAY_S: f64 = 2.5 + 56.0 / FRAME_RATE;
 
+/// The most latency `--latency-ms` takes back, seconds: a setup slower than this needs
+/// fixing, not hiding.
+pub const MAX_LATENCY_S: f64 = 1.0;
+
 /// The most delay delay mode takes: past a minute the dance no longer goes with the music
 /// the room hears, and the hop buffer would hold that much dance.
 pub const MAX_DELAY_S: f64 = 60.0;
@@ -74,16 +78,20 @@ pub struct LiveConfig {
     /// The output loop's rate, ticks per second: sync on the robot plays each hop through
     /// the loop's rate limits at it ([`super::loop_model`]).
     pub loop_rate_hz: f64,
+    /// How late the robot moves after the goals it is sent, seconds (`pamd
+    /// calibrate-latency` measures it): every frame is sent this much earlier.
+    pub latency_s: f64,
 }
 
 impl LiveConfig {
-    /// How far the dance plays behind the music, seconds: the delay in delay mode, none in
-    /// lookahead.
+    /// How far the frames sent play behind the music, seconds: the delay in delay mode, none
+    /// in lookahead, less the robot's latency in both (negative: ahead of the music).
     pub fn behind_music_s(&self) -> f64 {
-        match self.mode {
+        let behind = match self.mode {
             LiveMode::Delay => self.delay_s,
             LiveMode::Lookahead => 0.0,
-        }
+        };
+        behind - self.latency_s
     }
 }
 
@@ -100,6 +108,7 @@ impl Default for LiveConfig {
             retrack_beats: true,
             ease_seams: true,
             loop_rate_hz: crate::playback::PlayConfig::default().rate_hz,
+            latency_s: 0.0,
         }
     }
 }

@@ -2,11 +2,14 @@
 
 use crate::features::FeatureRow;
 
-/// The music heard so far, from its start.
+/// The music heard so far.
 #[derive(Debug, Clone, Copy)]
 pub struct Heard<'a> {
-    /// Finished feature rows.
+    /// Finished feature rows, the first at frame [`Self::rows_from`].
     pub rows: &'a [FeatureRow],
+    /// Frame of `rows[0]`: rows long behind the dance are let go, so an hour of music does
+    /// not pile up.
+    pub rows_from: usize,
     /// The onset envelope, which runs ahead of the rows (their onset column is its prefix):
     /// [`crate::features::StreamingExtractor::onset_envelope`].
     pub envelope: &'a [f32],

@@ -545,6 +545,7 @@ mod tests {
             envelope: &envelope,
             beat_period_frames: Some(BEAT_PERIOD as f64),
             since: 0,
+            rows_from: 0,
         };
         maker.make(heard, poses, angles).expect("hop")
     }

@@ -7,6 +7,7 @@
 //! blends servo angles: `idle + w (dance - idle)`, with `w` eased between 0 and 1 over
 //! [`BLEND_S`] as the music comes and goes.
 
+use super::presence::Transition;
 use crate::features::FRAME_RATE;
 use crate::motion::{Pose, fk};
 use crate::retarget::human::HumanFrame;
@@ -139,6 +140,32 @@ impl Blend {
             *d = i + w * (*d - i);
         }
     }
+}
+
+/// What the output side plays of `angles` (frames × `joints` at 30 fps from the music's
+/// start): each frame blended with `idle` as `changes` say, a frame at a time as the
+/// output loop's ticks do. The played angles, and the dance's weight at each frame.
+pub fn blend_frames(
+    angles: &[f32],
+    joints: usize,
+    changes: &[Transition],
+    idle: &IdleCycle,
+) -> (Vec<f32>, Vec<f32>) {
+    let mut blend = Blend::idle();
+    let (mut dancing, mut next) = (false, changes.iter().peekable());
+    let mut played = angles.to_vec();
+    let mut weights = Vec::with_capacity(angles.len() / joints.max(1));
+    let mut still = vec![0.0; joints];
+    for (f, frame) in played.chunks_mut(joints.max(1)).enumerate() {
+        while let Some(change) = next.next_if(|c| c.frame <= f) {
+            dancing = change.to.is_music();
+        }
+        blend.advance(1.0 / FRAME_RATE, dancing);
+        idle.at(f as f64, &mut still);
+        blend.mix(&still, frame);
+        weights.push(blend.weight());
+    }
+    (played, weights)
 }
 
 #[cfg(test)]

@@ -44,11 +44,12 @@ pub fn window_features(
 ) -> Vec<FeatureRow> {
     let end = start + len;
     let period = heard.beat_period_frames;
-    let from = start.min(heard.rows.len().saturating_sub(HISTORY_FRAMES));
-    let mut rows = heard.rows[from..heard.rows.len().min(end)].to_vec();
+    let (first, total) = (heard.rows_from, heard.rows_from + heard.rows.len());
+    let from = start.min(total.saturating_sub(HISTORY_FRAMES)).max(first);
+    let mut rows = heard.rows[from - first..total.min(end).max(from) - first].to_vec();
     let onsets_heard = heard.envelope.len().min(end);
     extend_by_bars(&mut rows, onsets_heard.saturating_sub(from), period);
-    for t in heard.rows.len().max(from)..onsets_heard {
+    for t in total.max(from)..onsets_heard {
         rows[t - from][ONSET.start] = heard.envelope[t];
     }
     if let Some(r) = retracked {
@@ -102,6 +103,7 @@ mod tests {
             envelope,
             beat_period_frames: Some(5.0),
             since: 0,
+            rows_from: 0,
         }
     }
 
@@ -134,6 +136,21 @@ mod tests {
         // Inside the heard rows it is the heard rows.
         let inside = window_features(self::heard(&heard, &env), 40, 30, None);
         assert_eq!(inside[..], heard[40..70]);
+    }
+
+    #[test]
+    fn rows_let_go_long_ago_change_nothing() {
+        let all: Vec<FeatureRow> = (0..600)
+            .map(|i| [(i % 20) as f32; crate::features::FEATURE_DIM])
+            .collect();
+        let env = onsets(&all);
+        let whole = window_features(heard(&all, &env), 500, 150, None);
+        let kept = Heard {
+            rows: &all[300..],
+            rows_from: 300,
+            ..heard(&all, &env)
+        };
+        assert_eq!(window_features(kept, 500, 150, None), whole);
     }
 
     #[test]
@@ -183,6 +200,7 @@ mod tests {
             envelope: &envelope,
             beat_period_frames: Some(11.0),
             since: 0,
+            rows_from: 0,
         };
         let retracked = Retracked {
             from: 0,

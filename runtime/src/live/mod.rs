@@ -24,7 +24,7 @@ pub mod segments;
 pub mod stages;
 pub mod status;
 
-pub use config::{LiveConfig, LiveMode, MAX_DELAY_S, MIN_DELAY_S, SyncOn};
+pub use config::{LiveConfig, LiveMode, MAX_DELAY_S, MAX_LATENCY_S, MIN_DELAY_S, SyncOn};
 pub use generator::{GenerateError, WindowGenerator};
 pub use heard::Heard;
 pub use pipeline::{LivePipeline, LiveStats, start, start_monitored};

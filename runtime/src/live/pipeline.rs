@@ -105,7 +105,8 @@ pub struct LivePipeline {
 impl LivePipeline {
     /// Wait for the threads (after the output loop is done and the audio has ended or the
     /// targets were dropped) and return the dance that was generated, frame by frame at
-    /// 30 fps from the music's start (the human motion, before retargeting).
+    /// 30 fps from the music's start (the human motion, before retargeting; its first
+    /// [`DANCE_KEPT`] frames).
     pub fn join(self) -> Vec<Pose> {
         drop(self.targets);
         let dance = self.generation.join().unwrap_or_default();
@@ -190,6 +191,10 @@ pub fn start_monitored(
         generation,
     })
 }
+
+/// Frames of the generated dance kept for [`LivePipeline::join`]: the first ten minutes, so
+/// a robot left dancing for hours does not pile up its dance in memory.
+const DANCE_KEPT: usize = 10 * 60 * FRAME_RATE as usize;
 
 /// Presence changes in flight to the output side at once; the gates hold each state for a
 /// third of a second at least, so the output loop takes them long before this fills.
@@ -311,6 +316,7 @@ impl Generation {
                             return;
                         }
                     };
+                    self.dance.truncate(DANCE_KEPT);
                     let spent = began.elapsed();
                     self.count(&report, spent, due_s);
                     let hop = Hop {

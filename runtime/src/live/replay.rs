@@ -6,9 +6,11 @@
 
 use super::config::LiveConfig;
 use super::hop_maker::HopMaker;
+use super::idle::{IdleCycle, blend_frames};
+use super::presence::Transition;
 use super::seam::SeamGap;
-use super::stages::{FeatureStage, GenerationStage, LiveError, Next};
-use crate::features::{BEAT, HOP, SAMPLE_RATE, events};
+use super::stages::{FeatureStage, GenerationStage, HeardUpdate, LiveError, Next};
+use crate::features::{HOP, SAMPLE_RATE};
 use crate::motion::Pose;
 use crate::retime::Synced;
 
@@ -30,6 +32,21 @@ pub struct Replayed {
     pub aimed: Vec<usize>,
     /// Each inpainted hop's seam gap ([`HopMaker::seam_gaps`]).
     pub seams: Vec<SeamGap>,
+    /// The presence gates' changes ([`super::presence`]), in order.
+    pub changes: Vec<Transition>,
+    /// The beat tracker's beats as it announced them, seconds from the stream's start
+    /// (at the sound's onset, as a beat is scored).
+    pub tracker_beats_s: Vec<f64>,
+    /// Segments of heard music begun after the first ([`super::segments`]).
+    pub segments: usize,
+}
+
+impl Replayed {
+    /// The servo angles the output side plays, frames × joints: the hops' angles blended
+    /// with `idle` as the presence changes say ([`blend_frames`]).
+    pub fn played(&self, idle: &IdleCycle, joints: usize) -> Vec<f32> {
+        blend_frames(&self.angles, joints, &self.changes, idle).0
+    }
 }
 
 /// Replay live mode (`config`'s mode, lead and delay) over mono `samples` at
@@ -53,16 +70,20 @@ pub fn replay(
         let next_s = (c + 1) as f64 * chunk_s - 1e-9;
         match stage.next(next_s) {
             Next::Wait(_) => {
+                let mut hear = |update: HeardUpdate, stage: &mut GenerationStage<_>| {
+                    out.changes.extend_from_slice(&update.changes);
+                    stage.hear(update);
+                };
                 let Some(chunk) = chunks.get(c) else {
                     // No samples at all: the stream ends at once.
-                    stage.hear(features.finish()?);
+                    hear(features.finish()?, &mut stage);
                     stage.end(Ok(()));
                     continue;
                 };
-                stage.hear(features.push(chunk)?);
+                hear(features.push(chunk)?, &mut stage);
                 c += 1;
                 if c == chunks.len() {
-                    stage.hear(features.finish()?);
+                    hear(features.finish()?, &mut stage);
                     stage.end(Ok(()));
                 }
             }
@@ -76,7 +97,14 @@ pub fn replay(
             }
             Next::Done(end) => {
                 end?;
-                out.beats = events(stage.rows(), BEAT.start);
+                out.beats = stage.beat_frames().to_vec();
+                out.segments = stage.segments().changes();
+                out.tracker_beats_s = features
+                    .tracker()
+                    .beats()
+                    .iter()
+                    .map(|b| b.time.0)
+                    .collect();
                 out.aimed = maker.aimed_beats().to_vec();
                 out.seams = maker.seam_gaps().to_vec();
                 return Ok(out);

@@ -12,12 +12,16 @@ use super::config::{LiveConfig, LiveMode};
 use super::hop_maker::{HopError, HopMaker, HopReport};
 use super::presence::{InputLevel, Presence, PresenceGate, Transition};
 use super::segments::Segments;
-use crate::features::{FRAME_RATE, FeatureError, FeatureRow, StreamingExtractor};
+use crate::features::{BEAT, FRAME_RATE, FeatureError, FeatureRow, StreamingExtractor};
 use crate::motion::Pose;
 use crate::rhythm::{Bpm, TrackerConfig};
 
 /// Feature rows the first lookahead window waits for: 2 s, enough for a first tempo.
 const FIRST_WINDOW_ROWS: usize = 60;
+
+/// Feature rows kept behind the latest: 60 s, far more than a window and the bars it
+/// predicts from ([`super::lookahead`]) reach back. Older ones are let go, 60 s at a time.
+const ROWS_KEPT: usize = 1800;
 
 /// What the features stage heard since its last update.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -161,7 +165,11 @@ pub enum Next {
 pub struct GenerationStage<M> {
     maker: M,
     config: LiveConfig,
+    /// Feature rows heard, the first at frame `rows_from`.
     rows: Vec<FeatureRow>,
+    rows_from: usize,
+    /// Frames the heard rows mark as beats, every one.
+    beats: Vec<usize>,
     envelope: Vec<f32>,
     tempo: Option<Bpm>,
     segments: Segments,
@@ -175,6 +183,8 @@ impl<M: BorrowMut<HopMaker>> GenerationStage<M> {
             maker,
             config,
             rows: Vec::new(),
+            rows_from: 0,
+            beats: Vec::new(),
             envelope: Vec::new(),
             tempo: None,
             segments: Segments::default(),
@@ -191,7 +201,18 @@ impl<M: BorrowMut<HopMaker>> GenerationStage<M> {
             changes,
             ..
         } = update;
+        let first = self.rows_from + self.rows.len();
+        self.beats.extend(
+            (first..)
+                .zip(&rows)
+                .filter(|(_, r)| r[BEAT.start] > 0.5)
+                .map(|(t, _)| t),
+        );
         self.rows.append(&mut rows);
+        if self.rows.len() > 2 * ROWS_KEPT {
+            self.rows.drain(..ROWS_KEPT);
+            self.rows_from += ROWS_KEPT;
+        }
         self.envelope.append(&mut envelope);
         // The tracker restarts when the music stops: its last tempo is the last song's.
         if tempo.is_some() || changes.iter().any(|c| !c.to.is_music()) {
@@ -216,9 +237,14 @@ impl<M: BorrowMut<HopMaker>> GenerationStage<M> {
         self.ended.is_some()
     }
 
-    /// Every feature row heard so far.
-    pub fn rows(&self) -> &[FeatureRow] {
-        &self.rows
+    /// The frames the heard rows marked as beats (the streamed beat column), every one.
+    pub fn beat_frames(&self) -> &[usize] {
+        &self.beats
+    }
+
+    /// Feature rows heard so far.
+    pub fn rows_heard(&self) -> usize {
+        self.rows_from + self.rows.len()
     }
 
     /// The hop maker.
@@ -239,7 +265,7 @@ impl<M: BorrowMut<HopMaker>> GenerationStage<M> {
         let k = maker.next_hop();
         let first_new = maker.first_new_frame(k);
         let needed = maker.rows_needed(k);
-        let heard = self.rows.len();
+        let heard = self.rows_heard();
         let wait = match self.config.mode {
             _ if heard >= needed || self.ended.is_some() => None,
             LiveMode::Delay => Some(1.0),
@@ -274,6 +300,7 @@ impl<M: BorrowMut<HopMaker>> GenerationStage<M> {
     ) -> Result<HopReport, LiveError> {
         let heard = Heard {
             rows: &self.rows,
+            rows_from: self.rows_from,
             envelope: &self.envelope,
             beat_period_frames: self.tempo.map(beat_period_frames),
             since: self.segments.start(),

@@ -26,6 +26,9 @@ pub struct Faults {
     pub temperature_c: Option<i32>,
     /// The servo reads this input voltage, 0.1 V, instead of its nominal one.
     pub voltage_dv: Option<i32>,
+    /// The motor follows each goal this long after it was written: the output delay of a
+    /// real setup (a buffering controller, a slow servo), for measuring latency.
+    pub lag: Duration,
 }
 
 /// What to do with one reply.

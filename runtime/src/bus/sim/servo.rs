@@ -4,6 +4,7 @@
 use super::faults::Faults;
 use bridge::control_table::{Access, Register, ServoModel, names};
 use bridge::{Protocol, ServoId, Ticks};
+use std::collections::VecDeque;
 use std::time::Duration;
 
 /// The register that flags a held REG_WRITE (named per table; absent on Feetech).
@@ -38,6 +39,8 @@ pub struct SimServo {
     velocity: f64,
     last_step: Duration,
     registered: Option<(u16, Vec<u8>)>,
+    /// Goals written and when, oldest first, while [`Faults::lag`] delays them.
+    lagged: VecDeque<(Duration, f64)>,
     /// Faults to show.
     pub faults: Faults,
 }
@@ -52,6 +55,7 @@ impl SimServo {
             velocity: 0.0,
             last_step: Duration::ZERO,
             registered: None,
+            lagged: VecDeque::new(),
             faults: Faults::default(),
         };
         servo.factory_reset(None);
@@ -291,6 +295,7 @@ impl SimServo {
     /// Advance the motor to time `now`.
     pub fn step(&mut self, now: Duration) {
         let dt_total = now.saturating_sub(self.last_step).as_secs_f64();
+        let written_at = self.last_step;
         self.last_step = self.last_step.max(now);
         if dt_total <= 0.0 {
             return;
@@ -300,7 +305,8 @@ impl SimServo {
             self.sync_feedback();
             return;
         }
-        let goal = f64::from(self.get(names::GOAL_POSITION).unwrap_or(0));
+        let written = f64::from(self.get(names::GOAL_POSITION).unwrap_or(0));
+        let goal = self.lagged_goal(written, written_at, now);
         let vmax = self.speed_limit();
         let amax = self.acceleration_limit();
         let steps = (dt_total / 0.0005).ceil().clamp(1.0, 20_000.0);
@@ -323,6 +329,24 @@ impl SimServo {
             }
         }
         self.sync_feedback();
+    }
+
+    /// The goal the motor follows at `now`: the one written [`Faults::lag`] earlier.
+    /// `written` is the goal register, which changed (if it did) at `written_at`, the last
+    /// step before the packet that wrote it.
+    fn lagged_goal(&mut self, written: f64, written_at: Duration, now: Duration) -> f64 {
+        if self.faults.lag.is_zero() {
+            self.lagged.clear();
+            return written;
+        }
+        if self.lagged.back().is_none_or(|&(_, g)| g != written) {
+            self.lagged.push_back((written_at, written));
+        }
+        let due = now.saturating_sub(self.faults.lag);
+        while self.lagged.len() > 1 && self.lagged[1].0 <= due {
+            self.lagged.pop_front();
+        }
+        self.lagged[0].1
     }
 
     /// Write the motor state into the present-value registers.
@@ -383,6 +407,32 @@ mod tests {
         s.step(Duration::from_secs(2));
         assert_eq!(s.get(names::PRESENT_POSITION), Some(3072));
         assert_eq!(s.get(names::MOVING), Some(0));
+    }
+
+    #[test]
+    fn a_lagging_servo_starts_toward_a_goal_only_its_lag_after_the_write() {
+        let mut s = SimServo::new(ServoId(1), &XM430_W350);
+        s.set(names::TORQUE_ENABLE, 1);
+        s.faults.lag = Duration::from_millis(150);
+        let goal = s
+            .model()
+            .register(names::GOAL_POSITION)
+            .expect("goal")
+            .address;
+        let start = s.position();
+        s.set(names::GOAL_POSITION, start as i32);
+        s.step(Duration::from_millis(100));
+        assert_eq!(s.write(goal, &goal_bytes(&XM430_W350, 3072)).refused, None);
+        for ms in (110..=240).step_by(10) {
+            s.step(Duration::from_millis(ms));
+            assert_eq!(s.position(), start, "moved at {ms} ms");
+        }
+        s.step(Duration::from_millis(300));
+        assert!(
+            s.position() > start,
+            "still at {} after the lag",
+            s.position()
+        );
     }
 
     #[test]

@@ -1,0 +1,352 @@
+//! Live mode on music as it really comes: the set `lab/scripts/live_set.py` builds (songs
+//! joined by silences, hard cuts, crossfades, tempo steps and accelerandos, each clean and at
+//! 10 and 0 dB SNR under crowd, servo and room noise, with every beat known from the MIDI).
+//! Each file is replayed through live mode's stages ([`pamd::live::replay`], lookahead, the
+//! defaults of `pamd live`), its hops blended with the idle sway as the output side blends
+//! them, and played on the simulated OP3's servos.
+//!
+//!     .venv-analysis/bin/python lab/scripts/live_set.py --out DIR --seed N
+//!     cargo run --release -p pamd-lab --bin live_set -- [--seeds 0,1] [--only COND] DIR...
+//!
+//! Tables, one row a file and seed:
+//! 1. beats: F-measure (±70 ms, after the first 4 s, crossfades left out) of the online
+//!    tracker and of the offline one on the same audio;
+//! 2. silences: seconds from the music's end until the robot only idles, and from its
+//!    return until it fully dances again;
+//! 3. changes: the robot's BAS (from the servos' read-back) over the 8 bars that begin 4 beats
+//!    after each change, against the same groove played alone (its `alone_*` file), and goal
+//!    steps past a joint's velocity limit within 3 s of the change.
+//!
+//! Each DIR is one seed's set; `--seeds` are the model's noise seeds.
+
+use anyhow::{Context, bail};
+use pamd::eval::bas::beat_alignment;
+use pamd::eval::beat_f::f_measure;
+use pamd::eval::robot_beats::dance_points;
+use pamd::features::{BEAT, Extractor, FRAME_RATE, SAMPLE_RATE};
+use pamd::live::LiveConfig;
+use pamd::live::hop_maker::HopMaker;
+use pamd::live::idle::{IdleCycle, blend_frames};
+use pamd::live::model_windows::ModelWindows;
+use pamd::live::replay::replay;
+use pamd::model::Threads;
+use pamd::rhythm::TrackerConfig;
+use pamd::robot::Robot;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+/// Beats before 4 s are not scored: every tracker needs a few to start.
+const SKIP_S: f64 = 4.0;
+
+/// One file of the set, as set.json describes it.
+struct SetFile {
+    path: PathBuf,
+    condition: String,
+    beats: Vec<f64>,
+    /// (start, end) of silences and of crossfades, seconds.
+    silences: Vec<(f64, f64)>,
+    crossfades: Vec<(f64, f64)>,
+    /// Changes after which the dance must re-lock: (time, kind, tempo after).
+    changes: Vec<(f64, String, f64)>,
+    /// Each music segment: (start, end, style, tempo at its end).
+    music: Vec<(f64, f64, String, f64)>,
+    duration_s: f64,
+}
+
+fn num(v: &Value, key: &str) -> anyhow::Result<f64> {
+    v[key]
+        .as_f64()
+        .with_context(|| format!("set.json: '{key}' is not a number in {v}"))
+}
+
+fn read_set(dir: &Path) -> anyhow::Result<Vec<SetFile>> {
+    let path = dir.join("set.json");
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let set: Value =
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    let files = set["files"]
+        .as_array()
+        .context("set.json: no 'files' list")?;
+    files
+        .iter()
+        .map(|f| {
+            let segments = f["segments"]
+                .as_array()
+                .context("a file without 'segments'")?;
+            let mut silences = Vec::new();
+            let mut music = Vec::new();
+            for s in segments {
+                let (start, end) = (num(s, "start_s")?, num(s, "end_s")?);
+                match s["kind"].as_str() {
+                    Some("silence") => silences.push((start, end)),
+                    _ => music.push((
+                        start,
+                        end,
+                        s["style"].as_str().unwrap_or("").to_string(),
+                        num(s, "bpm_end")?,
+                    )),
+                }
+            }
+            let mut crossfades = Vec::new();
+            let mut changes = Vec::new();
+            let mut fade_start = None;
+            for c in f["changes"]
+                .as_array()
+                .context("a file without 'changes'")?
+            {
+                let (t, kind) = (num(c, "time_s")?, c["kind"].as_str().unwrap_or(""));
+                match kind {
+                    "crossfade_start" => fade_start = Some(t),
+                    "crossfade_end" => crossfades.push((fade_start.unwrap_or(t), t)),
+                    _ => {}
+                }
+                if matches!(
+                    kind,
+                    "music_start" | "cut" | "crossfade_end" | "tempo_step" | "accel_end"
+                ) {
+                    changes.push((t, kind.to_string(), num(c, "to_bpm")?));
+                }
+            }
+            Ok(SetFile {
+                path: dir.join(f["path"].as_str().context("a file without 'path'")?),
+                condition: f["condition"].as_str().unwrap_or("").to_string(),
+                beats: f["beats"]
+                    .as_array()
+                    .context("a file without 'beats'")?
+                    .iter()
+                    .filter_map(Value::as_f64)
+                    .collect(),
+                silences,
+                crossfades,
+                changes,
+                music,
+                duration_s: num(f, "duration_s")?,
+            })
+        })
+        .collect()
+}
+
+/// Beats after [`SKIP_S`] and outside the crossfades.
+fn scored(beats: &[f64], file: &SetFile) -> Vec<f64> {
+    beats
+        .iter()
+        .copied()
+        .filter(|&t| t >= SKIP_S && !file.crossfades.iter().any(|&(a, b)| t >= a && t <= b))
+        .collect()
+}
+
+/// What one replay of a file gave.
+struct Run {
+    online_f: f64,
+    offline_f: f64,
+    /// Per silence: (seconds to idle, seconds to dance again), `None` where the file ended.
+    silences: Vec<(Option<f64>, Option<f64>)>,
+    /// Robot body points from the servos' read-back, 30 fps from the music's start.
+    points: Vec<[glam::Vec3; pamd::retarget::robot_fk::MOVING_POINTS]>,
+    /// Goal steps past a velocity limit, per frame.
+    fast_steps: Vec<usize>,
+    segments: usize,
+}
+
+fn run(file: &SetFile, robot: &Robot, idle: &IdleCycle, seed: u64) -> anyhow::Result<Run> {
+    let samples = pamd::audio::load_mono(&file.path, SAMPLE_RATE)
+        .with_context(|| format!("reading {}", file.path.display()))?;
+    let config = LiveConfig::default();
+    let windows = ModelWindows::load(&pamd_lab::offline::model_dir(), Threads(1), seed)?;
+    let mut maker = HopMaker::new(Box::new(windows), None, robot.clone(), &config);
+    let live = replay(&samples, &mut maker, config)?;
+
+    let truth = scored(&file.beats, file);
+    let online_f = f_measure(&truth, &scored(&live.tracker_beats_s, file), 0.07);
+    let lag = TrackerConfig::default().onset_lag_frames;
+    let offline: Vec<f64> = Extractor::new()
+        .offline(&samples)?
+        .events(BEAT.start)
+        .into_iter()
+        .map(|f| (f as f64 - lag) / FRAME_RATE)
+        .collect();
+    let offline_f = f_measure(&truth, &scored(&offline, file), 0.07);
+
+    let n = robot.joints.len();
+    let (played, weights) = blend_frames(&live.angles, n, &live.changes, idle);
+    let frame_s = |f: usize| f as f64 / FRAME_RATE;
+    let silences = file
+        .silences
+        .iter()
+        .map(|&(start, end)| {
+            let idle_at = (0..weights.len())
+                .find(|&f| frame_s(f) >= start && weights[f] == 0.0)
+                .map(|f| frame_s(f) - start);
+            let back_at = (0..weights.len())
+                .find(|&f| frame_s(f) >= end && weights[f] == 1.0)
+                .map(|f| frame_s(f) - end);
+            (idle_at, back_at.filter(|_| end < file.duration_s - 1.0))
+        })
+        .collect();
+    let limits: Vec<f32> = robot
+        .joints
+        .iter()
+        .map(|j| j.max_velocity.to_radians_per_second().0 / FRAME_RATE as f32)
+        .collect();
+    let fast_steps = played
+        .chunks(n)
+        .zip(played.chunks(n).skip(1))
+        .map(|(a, b)| {
+            a.iter()
+                .zip(b)
+                .zip(&limits)
+                .filter(|((a, b), limit)| (*b - *a).abs() > **limit * 1.001)
+                .count()
+        })
+        .collect();
+    let mut trajectory = pamd_lab::servos::trajectory(robot, &played);
+    let read = pamd_lab::servos::play_on_sim(robot, &mut trajectory, "live_set")?;
+    Ok(Run {
+        online_f,
+        offline_f,
+        silences,
+        points: dance_points(&read, robot)?,
+        fast_steps,
+        segments: live.segments,
+    })
+}
+
+/// Raw BAS of `points` over `from_s..to_s` against the `beats` there.
+fn window_bas(
+    points: &[[glam::Vec3; pamd::retarget::robot_fk::MOVING_POINTS]],
+    beats: &[f64],
+    from_s: f64,
+    to_s: f64,
+) -> Option<f64> {
+    let (a, b) = (
+        (from_s * FRAME_RATE) as usize,
+        ((to_s * FRAME_RATE) as usize).min(points.len()),
+    );
+    if b <= a + 60 {
+        return None;
+    }
+    let inside: Vec<usize> = beats
+        .iter()
+        .filter(|&&t| t >= from_s && t < to_s)
+        .map(|&t| (t * FRAME_RATE).round() as usize - a)
+        .filter(|&f| f < b - a)
+        .collect();
+    Some(beat_alignment(&points[a..b], &inside, 0).score)
+}
+
+fn parse_list(list: &str) -> anyhow::Result<Vec<u64>> {
+    list.split(',')
+        .map(|s| {
+            s.trim()
+                .parse()
+                .with_context(|| format!("'{s}' is not a seed"))
+        })
+        .collect()
+}
+
+fn main() -> anyhow::Result<()> {
+    let mut seeds = vec![0u64];
+    let mut only: Option<String> = None;
+    let mut dirs = Vec::new();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--seeds" => seeds = parse_list(&args.next().context("--seeds needs a list")?)?,
+            "--only" => only = Some(args.next().context("--only needs a condition")?),
+            "-h" | "--help" => {
+                println!("live_set [--seeds 0,1] [--only COND] DIR... (see the program's header)");
+                return Ok(());
+            }
+            _ if a.starts_with('-') => bail!("unknown option '{a}'"),
+            _ => dirs.push(PathBuf::from(a)),
+        }
+    }
+    if dirs.is_empty() {
+        bail!("give the set's folder(s), made by lab/scripts/live_set.py");
+    }
+    let robot = pamd::robot::load("op3")?;
+    let idle = IdleCycle::new(&robot, LiveConfig::default().legs);
+    println!(
+        "| set | file | seed | online F | offline F | segments | silences: idle after, dancing after (s) | changes: BAS after / alone | fast goal steps near changes |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for dir in &dirs {
+        let files = read_set(dir)?;
+        for &seed in &seeds {
+            // The grooves alone: BAS over their steady part, from 8 s to their end.
+            let mut alone = Vec::new();
+            for f in files.iter().filter(|f| f.condition == "alone") {
+                let r = run(f, &robot, &idle, seed)?;
+                let end = f.music.first().map_or(f.duration_s, |m| m.1);
+                let bas = window_bas(&r.points, &f.beats, 8.0, end);
+                let (style, bpm) = f
+                    .music
+                    .first()
+                    .map(|m| (m.2.clone(), m.3))
+                    .unwrap_or_default();
+                alone.push((style, bpm, bas));
+            }
+            for f in files.iter().filter(|f| f.condition != "alone") {
+                if only
+                    .as_ref()
+                    .is_some_and(|o| !f.condition.starts_with(o.as_str()))
+                {
+                    continue;
+                }
+                let r = run(f, &robot, &idle, seed)?;
+                let silences: Vec<String> = r
+                    .silences
+                    .iter()
+                    .map(|(i, b)| {
+                        let s = |v: &Option<f64>| v.map_or("-".into(), |v| format!("{v:.1}"));
+                        format!("{}, {}", s(i), s(b))
+                    })
+                    .collect();
+                let changes: Vec<String> = f
+                    .changes
+                    .iter()
+                    .map(|(t, kind, bpm)| {
+                        let beat = 60.0 / bpm;
+                        let from = t + 4.0 * beat;
+                        let bas = window_bas(&r.points, &f.beats, from, from + 32.0 * beat);
+                        let style = f
+                            .music
+                            .iter()
+                            .rfind(|m| m.0 <= t + 0.5)
+                            .map(|m| m.2.clone())
+                            .unwrap_or_default();
+                        let reference = alone
+                            .iter()
+                            .find(|(s, b, _)| *s == style && (b - bpm).abs() < 0.5)
+                            .and_then(|a| a.2);
+                        let near = |frame: usize| (frame as f64 / FRAME_RATE - t).abs() <= 3.0;
+                        let fast: usize = r
+                            .fast_steps
+                            .iter()
+                            .enumerate()
+                            .filter(|(i, _)| near(*i))
+                            .map(|(_, n)| n)
+                            .sum();
+                        let cell = |v: Option<f64>| v.map_or("-".into(), |v| format!("{v:.3}"));
+                        format!("{kind} {}/{} ({fast})", cell(bas), cell(reference))
+                    })
+                    .collect();
+                let fast_total: usize = r.fast_steps.iter().sum();
+                println!(
+                    "| {} | {} | {seed} | {:.3} | {:.3} | {} | {} | {} | {fast_total} |",
+                    dir.display(),
+                    f.path
+                        .file_name()
+                        .map_or(String::new(), |n| n.to_string_lossy().into_owned()),
+                    r.online_f,
+                    r.offline_f,
+                    r.segments,
+                    silences.join("; "),
+                    changes.join("; "),
+                );
+            }
+        }
+    }
+    Ok(())
+}

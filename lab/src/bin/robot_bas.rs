@@ -35,7 +35,6 @@ use pamd::live::model_windows::ModelWindows;
 use pamd::live::replay::replay;
 use pamd::live::{LiveConfig, LiveMode, SyncOn};
 use pamd::model::Threads;
-use pamd::motion::Fps;
 use pamd::retarget::robot_fk::moving_points;
 use pamd::retarget::{Options, Retargeter, RobotTrajectory};
 use pamd::retime::{BeatSync, WHOLE_DANCE_SKATE_WEIGHT};

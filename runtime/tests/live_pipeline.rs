@@ -250,6 +250,10 @@ fn beat_synced_delay_mode_plays_what_the_replay_makes() {
     run(LiveMode::Delay, LiveConfig::default().beat_sync);
 }
 
+/// Music time by which the dance has fully blended in over the idle sway, seconds: the
+/// presence gates need 3 s of pulse and a third of a second more, then the blend 1 s.
+const DANCE_IN_S: f64 = 4.4;
+
 /// The right arm rises on the music's clock: each rise the robot made in the dance comes
 /// within a few tenths of a second after a pulse (plus the delay), whenever the dance began
 /// (the rate limiter takes about 0.25 s to the midpoint; the rest is slack for a loaded machine).
@@ -271,11 +275,13 @@ fn check_music_clock(
         ..LiveConfig::default()
     }
     .behind_music_s();
-    // Dance rows only (not the soft start, not the ease to rest after the music); the
-    // recording's clock starts with the music, to a few milliseconds.
+    // Dance rows only (not the soft start, not the idle sway before the dance has blended
+    // in, not the ease to rest after the music); the recording's clock starts with the
+    // music, to a few milliseconds.
+    let blended_in = delay + DANCE_IN_S;
     let rows: Vec<(f64, f32)> = (0..rec.len())
         .map(|i| (f64::from(rec.time(i)), rec.goal_row(i)[j]))
-        .filter(|&(t, _)| t > start + 0.05 && t < music_s + delay)
+        .filter(|&(t, _)| t > (start + 0.05).max(blended_in) && t < music_s + delay)
         .collect();
     let (lo, hi) = rows.iter().fold((f32::MAX, f32::MIN), |(lo, hi), &(_, g)| {
         (lo.min(g), hi.max(g))

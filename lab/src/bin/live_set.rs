@@ -7,6 +7,7 @@
 //!
 //!     .venv-analysis/bin/python lab/scripts/live_set.py --out DIR --seed N
 //!     cargo run --release -p pamd-lab --bin live_set -- [--seeds 0,1] [--only COND] DIR...
+//!     cargo run --release -p pamd-lab --bin live_set -- --pulse DIR...
 //!
 //! Tables, one row a file and seed:
 //! 1. beats: F-measure (±70 ms, after the first 4 s, crossfades left out) of the online
@@ -17,7 +18,8 @@
 //!    after each change, against the same groove played alone (its `alone_*` file), and goal
 //!    steps past a joint's velocity limit within 3 s of the change.
 //!
-//! Each DIR is one seed's set; `--seeds` are the model's noise seeds.
+//! Each DIR is one seed's set; `--seeds` are the model's noise seeds. `--pulse` prints, per
+//! file, the presence gates' pulse and level over its music and over its silences instead.
 
 use anyhow::{Context, bail};
 use pamd::eval::bas::beat_alignment;
@@ -235,6 +237,66 @@ fn window_bas(
     Some(beat_alignment(&points[a..b], &inside, 0).score)
 }
 
+/// `--pulse`: the presence gates' pulse and level over each file's music and its silences
+/// (percentiles), and how much of each the gates called music.
+fn pulse_table(files: &[SetFile], dir: &Path) -> anyhow::Result<()> {
+    use pamd::live::stages::FeatureStage;
+    println!(
+        "| set | file | music: pulse p05 / p50, level p50 dBFS, called music | silences: pulse p50 / p95, level p50 dBFS, called music |"
+    );
+    println!("|---|---|---|---|");
+    for f in files.iter().filter(|f| f.condition != "alone") {
+        let samples = pamd::audio::load_mono(&f.path, SAMPLE_RATE)?;
+        let mut stage = FeatureStage::new(TrackerConfig::default());
+        let mut frames = Vec::new();
+        for chunk in samples.chunks(pamd::features::HOP) {
+            let update = stage.push(chunk)?;
+            frames.push((
+                update.level.pulse,
+                update.level.rms_db,
+                update.presence.is_music(),
+            ));
+        }
+        let pick = |inside: &dyn Fn(f64) -> bool| {
+            let mut sel: Vec<(f32, f32, bool)> = frames
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| inside(*i as f64 / FRAME_RATE))
+                .map(|(_, v)| *v)
+                .collect();
+            let music = sel.iter().filter(|v| v.2).count() as f64 / sel.len().max(1) as f64;
+            sel.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let q = |p: f64| {
+                sel.get(((sel.len() as f64 - 1.0) * p) as usize)
+                    .map_or(f32::NAN, |v| v.0)
+            };
+            let mut levels: Vec<f32> = sel.iter().map(|v| v.1).collect();
+            levels.sort_by(f32::total_cmp);
+            let level = levels.get(levels.len() / 2).copied().unwrap_or(f32::NAN);
+            (q(0.05), q(0.5), q(0.95), level, music)
+        };
+        // Past the first 4 s of each stretch: the pulse's window is filling then.
+        let m = pick(&|t| f.music.iter().any(|s| t >= s.0 + 4.0 && t < s.1));
+        let s = pick(&|t| f.silences.iter().any(|s| t >= s.0 + 4.0 && t < s.1));
+        println!(
+            "| {} | {} | {:.2} / {:.2}, {:.0}, {:.0}% | {:.2} / {:.2}, {:.0}, {:.0}% |",
+            dir.display(),
+            f.path
+                .file_name()
+                .map_or(String::new(), |n| n.to_string_lossy().into_owned()),
+            m.0,
+            m.1,
+            m.3,
+            100.0 * m.4,
+            s.1,
+            s.2,
+            s.3,
+            100.0 * s.4
+        );
+    }
+    Ok(())
+}
+
 fn parse_list(list: &str) -> anyhow::Result<Vec<u64>> {
     list.split(',')
         .map(|s| {
@@ -248,12 +310,14 @@ fn parse_list(list: &str) -> anyhow::Result<Vec<u64>> {
 fn main() -> anyhow::Result<()> {
     let mut seeds = vec![0u64];
     let mut only: Option<String> = None;
+    let mut pulse = false;
     let mut dirs = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--seeds" => seeds = parse_list(&args.next().context("--seeds needs a list")?)?,
             "--only" => only = Some(args.next().context("--only needs a condition")?),
+            "--pulse" => pulse = true,
             "-h" | "--help" => {
                 println!("live_set [--seeds 0,1] [--only COND] DIR... (see the program's header)");
                 return Ok(());
@@ -264,6 +328,12 @@ fn main() -> anyhow::Result<()> {
     }
     if dirs.is_empty() {
         bail!("give the set's folder(s), made by lab/scripts/live_set.py");
+    }
+    if pulse {
+        for dir in &dirs {
+            pulse_table(&read_set(dir)?, dir)?;
+        }
+        return Ok(());
     }
     let robot = pamd::robot::load("op3")?;
     let idle = IdleCycle::new(&robot, LiveConfig::default().legs);

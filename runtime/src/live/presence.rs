@@ -106,6 +106,10 @@ pub struct PresenceConfig {
     /// reaches 0.36 over these lags and this window at its 99th percentile (0.22 at its
     /// median; see the tests); the synthesised grooves of the tests stay above 0.9.
     pub pulse_min: f32,
+    /// While music plays, a pulse this strong keeps it music: 0.3, under which white noise
+    /// stays about half the time (its median is 0.22), so a beat that weakens under a noisy
+    /// room or in a drumless verse does not stop the dance.
+    pub pulse_keep: f32,
     /// Frames quiet before the music counts as stopped: 15, half a second.
     pub silent_after: usize,
     /// Frames without a pulse before the music counts as beatless: 15.
@@ -125,6 +129,7 @@ impl Default for PresenceConfig {
             pulse_frames: 120,
             pulse_lags: (10, 45),
             pulse_min: 0.45,
+            pulse_keep: 0.3,
             silent_after: 15,
             no_beat_after: 15,
             music_after: 10,
@@ -257,7 +262,12 @@ impl PresenceGate {
         let music_db = self.level.music_db.map(|m| m - decay);
         let threshold = music_db.map_or(c.floor_db, |m| (m - c.below_music_db).max(c.floor_db));
         let loud = rms_db > threshold;
-        let pulsing = self.level.pulse >= c.pulse_min;
+        let needed = if self.presence.is_music() {
+            c.pulse_keep
+        } else {
+            c.pulse_min
+        };
+        let pulsing = self.level.pulse >= needed;
         // No verdict on the beat before the pulse's window has filled.
         let measured = self.envelope.len() == c.pulse_frames;
         let count = |held: &mut usize, on: bool| {

@@ -11,12 +11,12 @@ use crate::rhythm::Bpm;
 /// re-tracking's own [`crate::rhythm::retrack::SAME_TEMPO`].
 const OTHER_TEMPO: f64 = crate::rhythm::retrack::SAME_TEMPO;
 
-/// Frames another tempo must hold before it starts a segment: 1 s, so a tracker that tries
-/// a tempo and comes back does not cut the heard music short.
-const HOLD_FRAMES: usize = 30;
+/// Frames another tempo must hold before it starts a segment: 3 s, so a tracker that tries
+/// a tempo for a bar or two and comes back does not cut the heard music short.
+const HOLD_FRAMES: usize = 90;
 
-/// How far before the new tempo held a changed segment starts, frames: 3 s, about the
-/// tracker's own delay in following a change (its 8.5 s window half filled).
+/// How far before the new tempo was first seen a changed segment starts, frames: 3 s, about
+/// the tracker's own delay in following a change (its 8.5 s window half filled).
 const CHANGE_BACK_FRAMES: usize = 90;
 
 /// Whether `a` and `b` are one tempo, or an octave of it.
@@ -123,11 +123,11 @@ mod tests {
         }
         assert_eq!(s.changes(), 0);
         // A step to 115 BPM, first heard at frame 300.
-        for f in 300..329 {
+        for f in 300..300 + HOLD_FRAMES {
             s.hear(f, Some(Bpm(115.0)), &[]);
         }
         assert_eq!(s.changes(), 0);
-        s.hear(330, Some(Bpm(115.0)), &[]);
+        s.hear(300 + HOLD_FRAMES, Some(Bpm(115.0)), &[]);
         assert_eq!((s.start(), s.changes()), (300 - CHANGE_BACK_FRAMES, 1));
     }
 }

@@ -43,6 +43,8 @@ pub struct StreamingExtractor {
     pick: peaks::PeakPick,
     /// Onset envelope, every frame known so far (frames 0.. ).
     env: Vec<f32>,
+    /// The kick band's onset envelope (below ~230 Hz), the same frames.
+    kick_env: Vec<f32>,
     env_max: f32,
     /// Log-mel frames the front end has produced.
     mel_frames: usize,
@@ -92,6 +94,7 @@ impl StreamingExtractor {
             window: cens::smoothing_window(),
             pick: peaks::PeakPick::librosa_defaults(SAMPLE_RATE as f64, HOP),
             env: vec![0.0; onset::DELAY_FRAMES - 1],
+            kick_env: vec![0.0; onset::DELAY_FRAMES - 1],
             env_max: 0.0,
             mel_frames: 0,
             chroma_frames: 0,
@@ -154,6 +157,12 @@ impl StreamingExtractor {
         self.onset_envelope().get(first..).unwrap_or_default()
     }
 
+    /// The kick band's onset envelope (the beat tracker's low band) from frame `first`, the
+    /// frames of [`Self::onset_envelope_from`].
+    pub fn kick_envelope_from(&self, first: usize) -> &[f32] {
+        self.kick_env.get(first..).unwrap_or_default()
+    }
+
     /// Rows emitted so far.
     pub fn emitted(&self) -> usize {
         self.emitted
@@ -191,6 +200,7 @@ impl StreamingExtractor {
             None => BandOnsets::ZERO,
         };
         self.env.push(bands.full);
+        self.kick_env.push(bands.low);
         self.prev_log_mel = Some(*frame);
         self.env_max = self.env_max.max(self.env[t + onset::DELAY_FRAMES - 1]);
         // The envelope runs `DELAY_FRAMES - 1` frames ahead of the log-mel: feed the

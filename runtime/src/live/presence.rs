@@ -7,8 +7,10 @@
 //!   floor and the music's own recent level less a margin. A gap between songs falls far
 //!   under the music; a quiet verse does not.
 //! - **pulse**: the strongest normalised autocorrelation of the last 4 s of onset envelope
-//!   at a beat's lag (40 to 180 BPM). Music's onsets repeat at the beat; a crowd's, a
-//!   room's and a servo's do not, however loud.
+//!   at a beat's lag (40 to 180 BPM), in the full band or in the kick band (under ~230 Hz).
+//!   Music's onsets repeat at the beat; a crowd's, a room's and a servo's do not, however
+//!   loud; and voices, claps and servo whine sit mostly above the kick band, where dance
+//!   music keeps its beat.
 //!
 //! The gates hold for a moment before they switch ([`PresenceConfig`]), so one dropped beat
 //! or a cough does not start or stop the dance.
@@ -103,12 +105,13 @@ pub struct PresenceConfig {
     /// The beat lags searched, frames: 10 to 45 (180 to 40 BPM).
     pub pulse_lags: (usize, usize),
     /// A pulse this strong is a beat: 0.45. White noise through the feature front end
-    /// reaches 0.36 over these lags and this window at its 99th percentile (0.22 at its
-    /// median; see the tests); the synthesised grooves of the tests stay above 0.9.
+    /// reaches 0.38 over these lags, this window and the larger of the two bands at its 99th
+    /// percentile (0.31 at its 90th, 0.25 at its median; see the tests); the synthesised
+    /// grooves of the tests stay above 0.9.
     pub pulse_min: f32,
-    /// While music plays, a pulse this strong keeps it music: 0.3, under which white noise
-    /// stays about half the time (its median is 0.22), so a beat that weakens under a noisy
-    /// room or in a drumless verse does not stop the dance.
+    /// While music plays, a pulse this strong keeps it music: 0.35, under which white noise
+    /// stays 19 times in 20, so a beat that weakens under a noisy room or in a drumless
+    /// verse does not stop the dance.
     pub pulse_keep: f32,
     /// Frames quiet before the music counts as stopped: 15, half a second.
     pub silent_after: usize,
@@ -129,7 +132,7 @@ impl Default for PresenceConfig {
             pulse_frames: 120,
             pulse_lags: (10, 45),
             pulse_min: 0.45,
-            pulse_keep: 0.3,
+            pulse_keep: 0.35,
             silent_after: 15,
             no_beat_after: 15,
             music_after: 10,
@@ -168,6 +171,7 @@ pub struct PresenceGate {
     partial: (usize, f64),
     frames: usize,
     envelope: Vec<f32>,
+    kick: Vec<f32>,
     level: InputLevel,
     /// Frames the gate pointing away from the present state has held.
     quiet_for: usize,
@@ -193,6 +197,7 @@ impl PresenceGate {
             partial: (0, 0.0),
             frames: 0,
             envelope: Vec::with_capacity(config.pulse_frames),
+            kick: Vec::with_capacity(config.pulse_frames),
             level: InputLevel {
                 rms_db: -120.0,
                 ..InputLevel::default()
@@ -215,16 +220,20 @@ impl PresenceGate {
         self.level
     }
 
-    /// Takes new onset envelope values (the features' column 0, in order): the pulse gate's
-    /// input.
-    pub fn push_envelope(&mut self, values: &[f32]) {
-        for &v in values {
-            if self.envelope.len() == self.config.pulse_frames {
-                self.envelope.remove(0);
+    /// Takes new onset envelope values of the full band (the features' column 0) and of the
+    /// kick band, frame for frame: the pulse gate's input.
+    pub fn push_envelope(&mut self, full: &[f32], kick: &[f32]) {
+        let frames = self.config.pulse_frames;
+        for (window, values) in [(&mut self.envelope, full), (&mut self.kick, kick)] {
+            for &v in values {
+                if window.len() == frames {
+                    window.remove(0);
+                }
+                window.push(v);
             }
-            self.envelope.push(v);
         }
-        self.level.pulse = pulse(&self.envelope, self.config.pulse_lags);
+        let lags = self.config.pulse_lags;
+        self.level.pulse = pulse(&self.envelope, lags).max(pulse(&self.kick, lags));
     }
 
     /// Takes samples (mono, at the features' rate, any count); each whole frame they
@@ -337,9 +346,12 @@ mod tests {
         let mut sent = 0;
         for chunk in samples.chunks(HOP) {
             extractor.push(chunk, &mut rows).expect("features");
-            let env = extractor.onset_envelope_from(sent);
+            let (env, kick) = (
+                extractor.onset_envelope_from(sent),
+                extractor.kick_envelope_from(sent),
+            );
             sent += env.len();
-            gate.push_envelope(env);
+            gate.push_envelope(env, kick);
             gate.push_samples(chunk, &mut changes);
             pulses.push(gate.level().pulse);
         }

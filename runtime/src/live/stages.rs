@@ -121,8 +121,9 @@ impl FeatureStage {
             .extractor
             .onset_envelope_from(self.envelope_sent)
             .to_vec();
+        let kick = self.extractor.kick_envelope_from(self.envelope_sent);
+        self.gate.push_envelope(&envelope, kick);
         self.envelope_sent += envelope.len();
-        self.gate.push_envelope(&envelope);
         let mut changes = Vec::new();
         self.gate.push_samples(samples, &mut changes);
         if changes.last().is_some_and(|c| !c.to.is_music()) {

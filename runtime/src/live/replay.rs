@@ -158,6 +158,64 @@ mod tests {
     }
 
     #[test]
+    fn the_robot_idles_through_a_gap_and_dances_again_after_it() {
+        use crate::live::idle::{IdleCycle, blend_frames};
+        use crate::live::presence::Presence;
+        let groove = |bpm: f32| {
+            Groove {
+                bpm,
+                bars: 8,
+                rate_hz: SAMPLE_RATE,
+            }
+            .render()
+        };
+        let mut samples = groove(110.0);
+        let gap_s = samples.len() as f64 / f64::from(SAMPLE_RATE);
+        // 6 s of faint hiss, then another song.
+        let mut x = 1u32;
+        samples.extend((0..6 * SAMPLE_RATE).map(|_| {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            (x as f32 / u32::MAX as f32 - 0.5) * 0.002
+        }));
+        let back_s = samples.len() as f64 / f64::from(SAMPLE_RATE);
+        samples.extend(groove(140.0));
+        let robot = crate::robot::load("op3").expect("op3");
+        let config = LiveConfig {
+            beat_sync: None,
+            ..LiveConfig::default()
+        };
+        let mut maker = HopMaker::new(Box::new(Still), None, robot.clone(), &config);
+        let live = replay(&samples, &mut maker, config).expect("replay");
+        let to: Vec<Presence> = live.changes.iter().map(|c| c.to).collect();
+        assert_eq!(
+            to[..3],
+            [Presence::Music, Presence::Silent, Presence::Music],
+            "{:?}",
+            live.changes
+        );
+        assert_eq!(live.segments, 1, "the second song is a new segment");
+        let idle = IdleCycle::new(&robot, config.legs);
+        let (_, weights) = blend_frames(&live.angles, robot.joints.len(), &live.changes, &idle);
+        let first = |from_s: f64, w: f32| {
+            (0..weights.len())
+                .find(|&f| f as f64 / 30.0 >= from_s && weights[f] == w)
+                .map(|f| f as f64 / 30.0 - from_s)
+        };
+        let idled = first(gap_s, 0.0).expect("idled");
+        assert!(idled < 2.0, "idle {idled} s after the music stopped");
+        let danced = first(back_s, 1.0).expect("danced again");
+        assert!(danced < 4.0, "dancing {danced} s after the music came back");
+        // The blend never steps: at most a 30th of the way in a frame.
+        let step = weights
+            .windows(2)
+            .map(|w| (w[1] - w[0]).abs())
+            .fold(0.0, f32::max);
+        assert!(step < 0.06, "blend step {step}");
+    }
+
+    #[test]
     fn every_hop_is_made_from_the_rows_heard_when_it_starts() {
         // 12 s of music, 361 rows: window 0 but its preview, then hops of 75 frames until
         // one starts after the stream ended with every frame covered (lookahead may start

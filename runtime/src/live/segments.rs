@@ -36,6 +36,8 @@ pub struct Segments {
     candidate: Option<(Bpm, usize)>,
     /// Segments begun after the first.
     changes: usize,
+    /// Whether music has been heard yet.
+    heard_music: bool,
 }
 
 impl Segments {
@@ -54,23 +56,28 @@ impl Segments {
     pub fn hear(&mut self, frames: usize, tempo: Option<Bpm>, changes: &[Transition]) {
         for change in changes {
             if change.to.is_music() && change.frame > self.start {
+                // The first music starts the first segment; later ones start new ones.
+                let first = !self.heard_music;
+                self.heard_music = true;
                 self.begin(change.frame);
+                self.changes -= usize::from(first);
             }
         }
         let Some(tempo) = tempo else { return };
-        let Some(own) = self.tempo else {
-            self.tempo = Some(tempo);
-            return;
-        };
-        if same_tempo(tempo, own) {
+        if self.tempo.is_some_and(|own| same_tempo(tempo, own)) {
             self.candidate = None;
             return;
         }
+        // A tempo becomes the segment's once it has held; until then a new segment's tracker
+        // is still settling, and another tempo that held is a change.
         match self.candidate {
             Some((held, since)) if (tempo.0 / held.0 - 1.0).abs() <= OTHER_TEMPO / 2.0 => {
                 if frames >= since + HOLD_FRAMES {
-                    self.begin(since.saturating_sub(CHANGE_BACK_FRAMES).max(self.start));
+                    if self.tempo.is_some() {
+                        self.begin(since.saturating_sub(CHANGE_BACK_FRAMES).max(self.start));
+                    }
                     self.tempo = Some(tempo);
+                    self.candidate = None;
                 }
             }
             _ => self.candidate = Some((tempo, frames)),
@@ -93,13 +100,19 @@ mod tests {
     #[test]
     fn music_after_silence_starts_a_segment() {
         let mut s = Segments::default();
+        let start = Transition {
+            frame: 20,
+            to: Presence::Music,
+        };
+        s.hear(30, None, &[start]);
+        assert_eq!((s.start(), s.changes()), (20, 0));
         s.hear(100, Some(Bpm(120.0)), &[]);
         let silent = Transition {
             frame: 200,
             to: Presence::Silent,
         };
         s.hear(250, None, &[silent]);
-        assert_eq!(s.start(), 0);
+        assert_eq!(s.start(), 20);
         let back = Transition {
             frame: 400,
             to: Presence::Music,
@@ -115,7 +128,12 @@ mod tests {
     #[test]
     fn a_tempo_that_holds_starts_a_segment_and_an_octave_or_a_wobble_does_not() {
         let mut s = Segments::default();
-        s.hear(100, Some(Bpm(100.0)), &[]);
+        // The tracker settles: a first guess, then the tempo it keeps.
+        s.hear(10, Some(Bpm(70.0)), &[]);
+        for f in 11..=100 {
+            s.hear(f, Some(Bpm(100.0)), &[]);
+        }
+        assert_eq!(s.changes(), 0);
         for f in 101..200 {
             let wobble = if f % 7 == 0 { 104.0 } else { 100.0 };
             s.hear(f, Some(Bpm(wobble)), &[]);

@@ -16,8 +16,10 @@ use crate::retarget::{LegMode, Options, Retargeter};
 use crate::robot::Robot;
 use glam::{Quat, Vec3};
 
-/// Seconds the blend takes from idle to dance or back.
-pub const BLEND_S: f64 = 1.0;
+/// Seconds the blend takes from idle to dance or back: 0.8, slow enough that the blend's
+/// own speed stays a fraction of a joint's limit, quick enough to idle within 2 s of the
+/// music's end.
+pub const BLEND_S: f64 = 0.8;
 
 /// Frames of one idle cycle: 8 s, two breaths and one weight shift.
 pub const CYCLE_FRAMES: usize = 8 * FRAME_RATE as usize;

@@ -97,6 +97,11 @@ pub struct PresenceConfig {
     pub below_music_db: f32,
     /// How fast the music's recent level forgets a loud passage, dB a second.
     pub music_level_decay_db_s: f32,
+    /// Music that falls this far under its recent level must show a clear beat again
+    /// ([`Self::pulse_min`], not [`Self::pulse_keep`]) to go on: 8 dB, what stopping the
+    /// music takes off a room whose noise is 10 dB under it; a verse's dip under a chorus
+    /// keeps its beat.
+    pub drop_db: f32,
     /// Frames the level is averaged over: 10, a third of a second.
     pub level_frames: usize,
     /// Onset envelope frames the pulse is measured over: 120, 4 s. Over 3 s white noise's
@@ -113,7 +118,7 @@ pub struct PresenceConfig {
     /// stays 19 times in 20, so a beat that weakens under a noisy room or in a drumless
     /// verse does not stop the dance.
     pub pulse_keep: f32,
-    /// Frames quiet before the music counts as stopped: 15, half a second.
+    /// Frames quiet before the music counts as stopped: 10, a third of a second.
     pub silent_after: usize,
     /// Frames without a pulse before the music counts as beatless: 15.
     pub no_beat_after: usize,
@@ -128,12 +133,13 @@ impl Default for PresenceConfig {
             floor_db: -55.0,
             below_music_db: 25.0,
             music_level_decay_db_s: 1.0,
+            drop_db: 8.0,
             level_frames: 10,
             pulse_frames: 120,
             pulse_lags: (10, 45),
             pulse_min: 0.45,
             pulse_keep: 0.35,
-            silent_after: 15,
+            silent_after: 10,
             no_beat_after: 15,
             music_after: 10,
         }
@@ -271,7 +277,8 @@ impl PresenceGate {
         let music_db = self.level.music_db.map(|m| m - decay);
         let threshold = music_db.map_or(c.floor_db, |m| (m - c.below_music_db).max(c.floor_db));
         let loud = rms_db > threshold;
-        let needed = if self.presence.is_music() {
+        let dropped = music_db.is_some_and(|m| rms_db < m - c.drop_db);
+        let needed = if self.presence.is_music() && !dropped {
             c.pulse_keep
         } else {
             c.pulse_min
@@ -431,6 +438,34 @@ mod tests {
         assert_eq!(last.to, Presence::NoBeat, "{changes:?}");
         let after = last.time_s() - music_ends as f64 / f64::from(SAMPLE_RATE);
         assert!(after < 4.5, "no beat after {after} s");
+    }
+
+    #[test]
+    fn music_stopping_in_a_noisy_room_is_no_music_soon_after() {
+        // The groove over white noise 10 dB under it, then the noise alone.
+        let music = groove(120.0, 8);
+        let rms = (music.iter().map(|s| s * s).sum::<f32>() / music.len() as f32).sqrt();
+        let floor = noise(
+            music.len() as f64 / f64::from(SAMPLE_RATE) + 8.0,
+            rms / 10f32.sqrt(),
+            5,
+        );
+        let mut samples = floor.clone();
+        for (s, m) in samples.iter_mut().zip(&music) {
+            *s += m;
+        }
+        let (changes, _) = gate(&samples);
+        let stop = changes
+            .iter()
+            .find(|c| !c.to.is_music() && c.frame > 150)
+            .expect("stopped");
+        let after = stop.time_s() - music.len() as f64 / f64::from(SAMPLE_RATE);
+        assert_eq!(stop.to, Presence::NoBeat, "{changes:?}");
+        // The pulse's 4 s window must lose most of the music first.
+        assert!(
+            (0.0..4.0).contains(&after),
+            "no beat {after} s after the music stopped"
+        );
     }
 
     #[test]

@@ -207,12 +207,14 @@ mod tests {
         assert!(idled < 2.0, "idle {idled} s after the music stopped");
         let danced = first(back_s, 1.0).expect("danced again");
         assert!(danced < 4.0, "dancing {danced} s after the music came back");
-        // The blend never steps: at most a 30th of the way in a frame.
+        // The blend never steps: a frame moves it at most the smoothstep's steepest, 1.5
+        // times its even share.
         let step = weights
             .windows(2)
             .map(|w| (w[1] - w[0]).abs())
             .fold(0.0, f32::max);
-        assert!(step < 0.06, "blend step {step}");
+        let even = (1.0 / (30.0 * crate::live::idle::BLEND_S)) as f32;
+        assert!(step <= 1.5 * even + 1e-4, "blend step {step}");
     }
 
     #[test]

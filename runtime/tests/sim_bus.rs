@@ -94,6 +94,14 @@ fn every_model_pings_reads_writes_and_moves() {
         let log = bus.transport_mut().bus().goals();
         assert_eq!(log.len(), 4, "{}", model.name);
         assert!(log.windows(2).all(|w| w[0].time <= w[1].time));
+        // A bus that plays for hours keeps no log, and still moves its servos.
+        bus.transport_mut().bus_mut().set_goal_log(false);
+        write_value(&mut bus, ServoId(1), model, goal, c + 100).expect("write goal");
+        bus.transport_mut().advance(Duration::from_secs(2));
+        bus.read_positions(&[ServoId(1)], &mut one)
+            .expect("read back");
+        assert_eq!(one[0], Ticks(c + 100), "{}", model.name);
+        assert!(bus.transport_mut().bus().goals().is_empty());
     }
 }
 

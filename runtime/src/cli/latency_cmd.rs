@@ -194,6 +194,7 @@ pub fn run(args: LatencyArgs) -> anyhow::Result<()> {
     );
     let report = if args.sim {
         let mut sim = robot.sim_bus().context("building the simulated servos")?;
+        sim.set_goal_log(false);
         for j in &robot.joints {
             if let Some(servo) = sim.servo_mut(j.id) {
                 servo.faults.lag = Duration::from_millis(args.sim_lag_ms);

@@ -69,8 +69,10 @@ pub fn run_player(
 ) -> anyhow::Result<PlayReport> {
     Ok(match output {
         Output::Sim { fast } => {
-            let transport =
-                SimTransport::new(robot.sim_bus().context("building the simulated servos")?);
+            let mut sim = robot.sim_bus().context("building the simulated servos")?;
+            // Nothing reads the goal log here, and a demo may play for hours.
+            sim.set_goal_log(false);
+            let transport = SimTransport::new(sim);
             let mut bus = robot
                 .bus(transport)
                 .context("setting goal limits on the simulated bus")?;

@@ -55,6 +55,8 @@ pub struct SimBus {
     decoder: WireDecoder,
     rng: Rng,
     goals: Vec<GoalRecord>,
+    /// Whether goals are logged into `goals`.
+    log_goals: bool,
     /// Time the bus is busy with replies until.
     busy_until: Duration,
 }
@@ -70,7 +72,18 @@ impl SimBus {
             decoder: WireDecoder::new(protocol),
             rng: Rng::new(0x5eed),
             goals: Vec::new(),
+            log_goals: true,
             busy_until: Duration::ZERO,
+        }
+    }
+
+    /// Whether every goal received is logged for [`Self::goals`] (the default, for tests and
+    /// `sim-bus --record`). A bus that plays for hours turns it off: the log grows by 20
+    /// servos × 100 Hz × 24 bytes, about 3 MB a minute.
+    pub fn set_goal_log(&mut self, log: bool) {
+        self.log_goals = log;
+        if !log {
+            self.goals = Vec::new();
         }
     }
 
@@ -250,6 +263,9 @@ impl SimBus {
     }
 
     fn record(&mut self, now: Duration, idx: usize, result: &WriteResult) {
+        if !self.log_goals {
+            return;
+        }
         if let Some(goal) = result.goal {
             self.goals.push(GoalRecord {
                 time: now,

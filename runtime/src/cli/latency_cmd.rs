@@ -3,7 +3,6 @@
 
 use super::out_file::OutFile;
 use super::output::{Output, run_player};
-use crate::audio::capture::CaptureSource;
 use crate::audio::file_source::{FileSource, PlaybackOptions};
 use crate::audio::live::{LiveAudio, LiveEvent};
 use crate::audio::source::AudioSource;
@@ -121,28 +120,21 @@ pub fn run(args: LatencyArgs) -> anyhow::Result<()> {
         .with_context(|| format!("loading robot '{}'", args.robot))?;
     let joint = probe_joint(&robot, args.joint.as_deref())?;
     let clock: Arc<dyn Clock> = Arc::new(SystemClock::new());
-    let source: Box<dyn AudioSource> = match (&args.input, args.sim && args.device.is_none()) {
-        (Some(path), _) => {
-            let decoded = crate::audio::decode::decode_mono(path)
-                .with_context(|| format!("reading {}", path.display()))?;
-            Box::new(FileSource::spawn(
-                path.display().to_string(),
-                decoded.samples,
-                decoded.info.sample_rate_hz,
-                Arc::clone(&clock),
-                PlaybackOptions::default(),
-            ))
-        }
-        (None, true) => Box::new(FileSource::spawn(
+    let source: Box<dyn AudioSource> = if args.input.is_none() && args.sim && args.device.is_none()
+    {
+        Box::new(FileSource::spawn(
             "the built-in click track".into(),
             track.render(),
             track.rate_hz,
             Arc::clone(&clock),
             PlaybackOptions::default(),
-        )),
-        (None, false) => Box::new(
-            CaptureSource::open(args.device.as_deref()).context("opening the capture device")?,
-        ),
+        ))
+    } else {
+        super::live::audio_source(
+            args.input.as_deref(),
+            args.device.as_deref(),
+            Arc::clone(&clock),
+        )?
     };
     let audio = LiveAudio::new(source).context("bringing the input to the feature rate")?;
     let rate = audio.rate_hz();

@@ -152,9 +152,14 @@ pub(super) fn monitor(
     )))
 }
 
-/// The audio source the options name.
-fn source(args: &LiveArgs, clock: Arc<dyn Clock>) -> anyhow::Result<Box<dyn AudioSource>> {
-    Ok(match &args.input {
+/// The audio source `--input` or `--device` names: a file played as if live on `clock`, or
+/// a capture device (the default one without either).
+pub(super) fn audio_source(
+    input: Option<&std::path::Path>,
+    device: Option<&str>,
+    clock: Arc<dyn Clock>,
+) -> anyhow::Result<Box<dyn AudioSource>> {
+    Ok(match input {
         Some(path) => {
             let decoded = crate::audio::decode::decode_mono(path)
                 .with_context(|| format!("reading {}", path.display()))?;
@@ -166,9 +171,7 @@ fn source(args: &LiveArgs, clock: Arc<dyn Clock>) -> anyhow::Result<Box<dyn Audi
                 PlaybackOptions::default(),
             ))
         }
-        None => Box::new(
-            CaptureSource::open(args.device.as_deref()).context("opening the capture device")?,
-        ),
+        None => Box::new(CaptureSource::open(device).context("opening the capture device")?),
     })
 }
 
@@ -251,8 +254,12 @@ pub fn run_with(
     let robot = crate::robot::load(&args.robot)
         .with_context(|| format!("loading robot '{}'", args.robot))?;
     let clock: Arc<dyn Clock> = Arc::new(SystemClock::new());
-    let audio = LiveAudio::new(source(&args, Arc::clone(&clock))?)
-        .context("bringing the input to the feature rate")?;
+    let source = audio_source(
+        args.input.as_deref(),
+        args.device.as_deref(),
+        Arc::clone(&clock),
+    )?;
+    let audio = LiveAudio::new(source).context("bringing the input to the feature rate")?;
     let config = LiveConfig {
         mode: args.mode,
         delay_s: args.delay,

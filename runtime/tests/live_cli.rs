@@ -113,6 +113,14 @@ fn live_mode_dances_a_file_played_as_live() {
         err.contains("--delay must be 4.37 to 60 s") && err.contains("got 1000000000000"),
         "{err}"
     );
+    // A latency past a second is refused, and so is one that leaves delay mode too short.
+    let err = refused(&["--latency-ms", "5000"], &song);
+    assert!(err.contains("--latency-ms must be 0 to 1000 ms"), "{err}");
+    let err = refused(
+        &["--mode", "delay", "--delay", "4.5", "--latency-ms", "500"],
+        &song,
+    );
+    assert!(err.contains("raise --delay"), "{err}");
     // A step count the model's schedule does not have is refused before the music starts.
     let err = refused(&["--steps", "0"], &song);
     assert!(

@@ -175,3 +175,49 @@ pub fn spawn(
             }
         })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_line_says_what_the_robot_does_and_how_loud_the_input_is() {
+        let stats = LiveStats::default();
+        stats
+            .presence
+            .store(Presence::Silent.code(), Ordering::Relaxed);
+        stats
+            .level_centi_db
+            .store(((-61.0f64 + 200.0) * 100.0) as u64, Ordering::Relaxed);
+        assert_eq!(
+            input(&stats, false),
+            "no music: idling | input -61 dBFS (too quiet)"
+        );
+        stats
+            .presence
+            .store(Presence::Music.code(), Ordering::Relaxed);
+        stats
+            .level_centi_db
+            .store(((-0.2f64 + 200.0) * 100.0) as u64, Ordering::Relaxed);
+        assert_eq!(
+            input(&stats, true),
+            "dancing | input -0 dBFS (clipping: turn the input down)"
+        );
+        stats
+            .presence
+            .store(Presence::NoBeat.code(), Ordering::Relaxed);
+        stats
+            .level_centi_db
+            .store(((-24.0f64 + 200.0) * 100.0) as u64, Ordering::Relaxed);
+        assert_eq!(input(&stats, false), "no beat: idling | input -24 dBFS");
+        assert_eq!(music_summary(&stats), None);
+        stats.presence_changes.store(5, Ordering::Relaxed);
+        stats.segments.store(2, Ordering::Relaxed);
+        assert_eq!(
+            music_summary(&stats).as_deref(),
+            Some(
+                "stopped 2 times (idled meanwhile); 2 new songs or tempi followed; 0 samples clipped"
+            )
+        );
+    }
+}

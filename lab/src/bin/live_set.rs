@@ -15,8 +15,9 @@
 //! 2. silences: seconds from the music's end until the robot only idles, and from its
 //!    return until it fully dances again;
 //! 3. changes: the robot's BAS (from the servos' read-back) over the 8 bars that begin 4 beats
-//!    after each change, against the same groove played alone (its `alone_*` file), and goal
-//!    steps past a joint's velocity limit within 3 s of the change.
+//!    after each change, against the same bars of the same groove played alone (its
+//!    `alone_*` file, from its start), and goal steps past a joint's velocity limit within
+//!    3 s of the change.
 //!
 //! Each DIR is one seed's set; `--seeds` are the model's noise seeds. `--pulse` prints, per
 //! file, the presence gates' pulse and level over its music and over its silences instead.
@@ -40,6 +41,17 @@ use std::path::{Path, PathBuf};
 /// Beats before 4 s are not scored: every tracker needs a few to start.
 const SKIP_S: f64 = 4.0;
 
+/// One song's stretch of a file.
+struct MusicSegment {
+    start: f64,
+    end: f64,
+    style: String,
+    /// Tempo at its end, BPM.
+    bpm_end: f64,
+    /// Its beats, seconds in the file.
+    beats: Vec<f64>,
+}
+
 /// One file of the set, as set.json describes it.
 struct SetFile {
     path: PathBuf,
@@ -50,8 +62,8 @@ struct SetFile {
     crossfades: Vec<(f64, f64)>,
     /// Changes after which the dance must re-lock: (time, kind, tempo after).
     changes: Vec<(f64, String, f64)>,
-    /// Each music segment: (start, end, style, tempo at its end).
-    music: Vec<(f64, f64, String, f64)>,
+    /// Each music segment, in order.
+    music: Vec<MusicSegment>,
     duration_s: f64,
 }
 
@@ -82,12 +94,18 @@ fn read_set(dir: &Path) -> anyhow::Result<Vec<SetFile>> {
                 let (start, end) = (num(s, "start_s")?, num(s, "end_s")?);
                 match s["kind"].as_str() {
                     Some("silence") => silences.push((start, end)),
-                    _ => music.push((
+                    _ => music.push(MusicSegment {
                         start,
                         end,
-                        s["style"].as_str().unwrap_or("").to_string(),
-                        num(s, "bpm_end")?,
-                    )),
+                        style: s["style"].as_str().unwrap_or("").to_string(),
+                        bpm_end: num(s, "bpm_end")?,
+                        beats: s["beats"]
+                            .as_array()
+                            .context("a segment without 'beats'")?
+                            .iter()
+                            .filter_map(Value::as_f64)
+                            .collect(),
+                    }),
                 }
             }
             let mut crossfades = Vec::new();
@@ -276,7 +294,7 @@ fn pulse_table(files: &[SetFile], dir: &Path) -> anyhow::Result<()> {
             (q(0.05), q(0.5), q(0.95), level, music)
         };
         // Past the first 4 s of each stretch: the pulse's window is filling then.
-        let m = pick(&|t| f.music.iter().any(|s| t >= s.0 + 4.0 && t < s.1));
+        let m = pick(&|t| f.music.iter().any(|s| t >= s.start + 4.0 && t < s.end));
         let s = pick(&|t| f.silences.iter().any(|s| t >= s.0 + 4.0 && t < s.1));
         println!(
             "| {} | {} | {:.2} / {:.2}, {:.0}, {:.0}% | {:.2} / {:.2}, {:.0}, {:.0}% |",
@@ -344,18 +362,13 @@ fn main() -> anyhow::Result<()> {
     for dir in &dirs {
         let files = read_set(dir)?;
         for &seed in &seeds {
-            // The grooves alone: BAS over their steady part, from 8 s to their end.
+            // The grooves alone, to score the same bars of each as after a change.
             let mut alone = Vec::new();
             for f in files.iter().filter(|f| f.condition == "alone") {
                 let r = run(f, &robot, &idle, seed)?;
-                let end = f.music.first().map_or(f.duration_s, |m| m.1);
-                let bas = window_bas(&r.points, &f.beats, 8.0, end);
-                let (style, bpm) = f
-                    .music
-                    .first()
-                    .map(|m| (m.2.clone(), m.3))
-                    .unwrap_or_default();
-                alone.push((style, bpm, bas));
+                if let Some(m) = f.music.first() {
+                    alone.push((m.style.clone(), m.bpm_end, m.beats.clone(), r.points));
+                }
             }
             for f in files.iter().filter(|f| f.condition != "alone") {
                 if only
@@ -377,19 +390,26 @@ fn main() -> anyhow::Result<()> {
                     .changes
                     .iter()
                     .map(|(t, kind, bpm)| {
-                        let beat = 60.0 / bpm;
-                        let from = t + 4.0 * beat;
-                        let bas = window_bas(&r.points, &f.beats, from, from + 32.0 * beat);
-                        let style = f
-                            .music
-                            .iter()
-                            .rfind(|m| m.0 <= t + 0.5)
-                            .map(|m| m.2.clone())
-                            .unwrap_or_default();
-                        let reference = alone
-                            .iter()
-                            .find(|(s, b, _)| *s == style && (b - bpm).abs() < 0.5)
-                            .and_then(|a| a.2);
+                        // The song playing after the change, and its beat the change falls on:
+                        // beats k + 4 to k + 36 of it here and in the same groove alone.
+                        let song = f.music.iter().rfind(|m| m.start <= t + 0.5);
+                        let k =
+                            song.map_or(0, |m| m.beats.iter().filter(|&&b| b < t - 1e-6).count());
+                        let span = |beats: &[f64]| {
+                            let from = *beats.get(k + 4)?;
+                            let to = beats.get(k + 36).copied().unwrap_or(*beats.last()?);
+                            Some((from, to))
+                        };
+                        let bas = song
+                            .and_then(|m| span(&m.beats))
+                            .and_then(|(a, b)| window_bas(&r.points, &f.beats, a, b));
+                        let reference = song.and_then(|m| {
+                            let (_, _, beats, points) = alone
+                                .iter()
+                                .find(|(s, b, _, _)| *s == m.style && (b - bpm).abs() < 0.5)?;
+                            let (a, b) = span(beats)?;
+                            window_bas(points, beats, a, b)
+                        });
                         let near = |frame: usize| (frame as f64 / FRAME_RATE - t).abs() <= 3.0;
                         let fast: usize = r
                             .fast_steps

@@ -1,5 +1,7 @@
-//! The capture callback's work (convert, down-mix, push into the ring) allocates nothing:
-//! a counting global allocator watches this thread while it runs.
+//! The real-time paths allocate nothing: the capture callback's work (convert, down-mix,
+//! push into the ring) and the output loop's targets in live mode (the hop buffer blending
+//! the dance with the idle sway). A counting global allocator watches this thread while
+//! they run.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -79,4 +81,53 @@ fn down_mix_averages_the_channels() {
     assert_eq!(mix.push(&[i16::MIN, i16::MIN], &mut writer), 1);
     assert_eq!(reader.read(&mut out), 1);
     assert_eq!(out[0], -1.0);
+}
+
+#[test]
+fn the_hop_buffer_blends_dance_and_idle_without_allocating() {
+    use pamd::clock::{ManualClock, MusicClock};
+    use pamd::live::hops::{Hop, HopBuffer, HopMessage};
+    use pamd::live::idle::IdleCycle;
+    use pamd::live::presence::{Presence, Transition};
+    use pamd::playback::Targets;
+    use std::sync::Arc;
+
+    let robot = pamd::robot::load("op3").expect("op3");
+    let n = robot.joints.len();
+    let joints = robot.joints.iter().map(|j| j.name.clone()).collect();
+    let idle = IdleCycle::new(&robot, pamd::retarget::LegMode::Stance);
+    let (hops, incoming) = crossbeam_channel::bounded(8);
+    let (recycle, _spent) = crossbeam_channel::bounded(8);
+    let (changes, presence) = crossbeam_channel::bounded(8);
+    let music = MusicClock::start(Arc::new(ManualClock::new()));
+    let mut buffer =
+        HopBuffer::new(joints, 30.0, 0.0, music, incoming, recycle).with_presence(idle, presence);
+    let mut out = vec![0.0f32; n];
+    buffer.at(0.0, &mut out);
+    for (k, start) in [0usize, 150].into_iter().enumerate() {
+        let angles = vec![0.1 * k as f32; 150 * n];
+        hops.send(HopMessage::Hop(Hop {
+            start_frame: start,
+            angles,
+        }))
+        .expect("send");
+    }
+    for (frame, to) in [
+        (30, Presence::Music),
+        (150, Presence::Silent),
+        (200, Presence::Music),
+    ] {
+        changes.send(Transition { frame, to }).expect("send");
+    }
+
+    let before = allocations();
+    for tick in 1..1000 {
+        buffer.at(f64::from(tick) / 100.0, &mut out);
+    }
+    assert_eq!(
+        allocations() - before,
+        0,
+        "the hop buffer allocated while serving"
+    );
+    assert!(out.iter().all(|v| v.is_finite()));
 }

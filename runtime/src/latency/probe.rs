@@ -13,6 +13,9 @@ const PERIOD_CLICKS: usize = 8;
 /// Clicks heard before the swing starts.
 const START_CLICKS: usize = 3;
 
+/// Music seconds to wait for the first clicks before giving up.
+const NO_CLICKS_S: f64 = 30.0;
+
 /// The swing as targets: joint `joint` at `rest ± amplitude`, turning on each click.
 #[derive(Debug)]
 pub struct ClickProbe {
@@ -110,13 +113,16 @@ impl Targets for ClickProbe {
         }
         out.copy_from_slice(&self.rest);
         let Some((last, period)) = self.grid() else {
-            return if self.ended {
+            let waited_too_long = now > NO_CLICKS_S;
+            return if self.ended || waited_too_long {
                 Target::Ended
             } else {
                 Target::Ready
             };
         };
-        if self.ended && now > last + 2.0 * period {
+        // The clicks stopped: the source ended, or a microphone hears no more of them.
+        let gone = if self.ended { 2.0 } else { 4.0 };
+        if now > last + gone * period {
             return Target::Ended;
         }
         // +1 at even clicks, -1 at odd ones, a cosine between: turning points on the clicks.
@@ -124,5 +130,61 @@ impl Targets for ClickProbe {
         let phase = std::f64::consts::PI * (now - last) / period;
         out[self.joint] += self.amplitude * (sign * phase.cos()) as f32;
         Target::Ready
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::clock::ManualClock;
+    use std::sync::Arc;
+
+    fn probe() -> (ClickProbe, crossbeam_channel::Sender<f64>) {
+        let robot = crate::robot::load("op3").expect("op3");
+        let joint = robot
+            .joints
+            .iter()
+            .position(|j| j.name == "head_pan")
+            .expect("head");
+        let (tx, rx) = crossbeam_channel::bounded(64);
+        let music = MusicClock::start(Arc::new(ManualClock::new()));
+        (ClickProbe::new(&robot, joint, 0.1, music, rx), tx)
+    }
+
+    #[test]
+    fn turns_on_every_click_and_stops_when_they_do() {
+        let (mut p, tx) = probe();
+        let joint = p.joint;
+        let rest = p.rest[joint];
+        let mut out = vec![0.0; p.joints.len()];
+        // The first tick anchors the dance to the music clock, still at 0.
+        assert_eq!(p.at(0.0, &mut out), Target::Ready);
+        for k in 0..4 {
+            tx.send(1.0 + 0.6 * f64::from(k)).expect("send");
+        }
+        // Four clicks heard, the last at 2.8 s (the fourth: -A there): +A at 3.4 s.
+        assert_eq!(p.at(3.4, &mut out), Target::Ready);
+        assert!(
+            (out[joint] - (rest + 0.1)).abs() < 1e-4,
+            "{}",
+            out[joint] - rest
+        );
+        assert_eq!(p.at(3.1, &mut out), Target::Ready);
+        assert!(
+            (out[joint] - rest).abs() < 1e-4,
+            "half way: {}",
+            out[joint] - rest
+        );
+        // No click for four periods: done.
+        assert_eq!(p.at(2.8 + 4.0 * 0.6 + 0.01, &mut out), Target::Ended);
+    }
+
+    #[test]
+    fn gives_up_when_no_clicks_come() {
+        let (mut p, _tx) = probe();
+        let mut out = vec![0.0; p.joints.len()];
+        assert_eq!(p.at(0.0, &mut out), Target::Ready);
+        assert_eq!(p.at(5.0, &mut out), Target::Ready);
+        assert_eq!(p.at(NO_CLICKS_S + 0.1, &mut out), Target::Ended);
     }
 }

@@ -9,9 +9,7 @@
 
 use super::presence::Transition;
 use crate::features::FRAME_RATE;
-use crate::motion::{Pose, fk};
-use crate::retarget::human::HumanFrame;
-use crate::retarget::stance::StanceHistory;
+use crate::motion::{Fps, Metadata, Motion, Pose};
 use crate::retarget::{LegMode, Options, Retargeter};
 use crate::robot::Robot;
 use glam::{Quat, Vec3};
@@ -56,33 +54,31 @@ impl IdleCycle {
     /// The cycle for `robot`, its legs in `legs` mode: [`idle_pose`] retargeted and fitted
     /// to the joints' speed and acceleration limits as a dance is.
     pub fn new(robot: &Robot, legs: LegMode) -> Self {
-        let joints = robot.joints.len();
-        // Three cycles fitted, the middle one kept: the fit has no edge inside it.
-        let humans: Vec<HumanFrame> = (0..3 * CYCLE_FRAMES)
-            .map(|i| HumanFrame::from_globals(&fk::forward(&idle_pose(i as f64 / FRAME_RATE))))
-            .collect();
-        let mut stance = StanceHistory::new(humans.len());
-        for h in &humans {
-            stance.push(h);
-        }
-        let retargeter = Retargeter::new(
+        // Three cycles retargeted as a dance is, the middle one kept: the rate fit has no
+        // edge inside it.
+        let motion = Motion {
+            fps: Fps::CONTRACT,
+            poses: (0..3 * CYCLE_FRAMES)
+                .map(|i| idle_pose(i as f64 / FRAME_RATE))
+                .collect(),
+            contacts: None,
+            meta: Metadata::default(),
+        };
+        let trajectory = Retargeter::new(
             robot,
             Options {
                 leg_mode: legs,
                 ..Options::default()
             },
-        );
-        let mut flat = Vec::new();
-        retargeter.limited_frames(&humans, &stance.reference(), &mut flat);
-        let mut columns: Vec<Vec<f32>> = (0..joints)
-            .map(|j| flat.chunks_exact(joints).map(|f| f[j]).collect())
+        )
+        .motion(&motion);
+        let angles = (CYCLE_FRAMES..2 * CYCLE_FRAMES)
+            .flat_map(|i| trajectory.frame(i).iter().copied())
             .collect();
-        retargeter.fit_rates(&mut columns, FRAME_RATE);
-        let mut angles = Vec::with_capacity(CYCLE_FRAMES * joints);
-        for i in CYCLE_FRAMES..2 * CYCLE_FRAMES {
-            angles.extend(columns.iter().map(|c| c[i]));
+        IdleCycle {
+            joints: robot.joints.len(),
+            angles,
         }
-        IdleCycle { joints, angles }
     }
 
     /// The idle angles at frame time `frame` (30 fps, fractional), looped.
@@ -173,6 +169,7 @@ pub fn blend_frames(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::motion::fk;
 
     #[test]
     fn the_idle_pose_stands_with_its_hands_down() {

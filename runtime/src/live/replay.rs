@@ -6,11 +6,10 @@
 
 use super::config::LiveConfig;
 use super::hop_maker::HopMaker;
-use super::idle::{IdleCycle, blend_frames};
 use super::presence::Transition;
 use super::seam::SeamGap;
 use super::stages::{FeatureStage, GenerationStage, HeardUpdate, LiveError, Next};
-use crate::features::{HOP, SAMPLE_RATE};
+use crate::features::{BEAT, HOP, SAMPLE_RATE, events};
 use crate::motion::Pose;
 use crate::retime::Synced;
 
@@ -41,14 +40,6 @@ pub struct Replayed {
     pub segments: usize,
 }
 
-impl Replayed {
-    /// The servo angles the output side plays, frames × joints: the hops' angles blended
-    /// with `idle` as the presence changes say ([`blend_frames`]).
-    pub fn played(&self, idle: &IdleCycle, joints: usize) -> Vec<f32> {
-        blend_frames(&self.angles, joints, &self.changes, idle).0
-    }
-}
-
 /// Replay live mode (`config`'s mode, lead and delay) over mono `samples` at
 /// [`SAMPLE_RATE`], making the hops with `maker`: the pipeline's features and generation
 /// stages, driven by the music time of the samples delivered instead of a clock.
@@ -72,6 +63,9 @@ pub fn replay(
             Next::Wait(_) => {
                 let mut hear = |update: HeardUpdate, stage: &mut GenerationStage<_>| {
                     out.changes.extend_from_slice(&update.changes);
+                    let first = stage.rows_heard();
+                    out.beats
+                        .extend(events(&update.rows, BEAT.start).iter().map(|b| b + first));
                     stage.hear(update);
                 };
                 let Some(chunk) = chunks.get(c) else {
@@ -97,7 +91,6 @@ pub fn replay(
             }
             Next::Done(end) => {
                 end?;
-                out.beats = stage.beat_frames().to_vec();
                 out.segments = stage.segments().changes();
                 out.tracker_beats_s = features
                     .tracker()

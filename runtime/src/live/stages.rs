@@ -12,7 +12,7 @@ use super::config::{LiveConfig, LiveMode};
 use super::hop_maker::{HopError, HopMaker, HopReport};
 use super::presence::{InputLevel, Presence, PresenceGate, Transition};
 use super::segments::Segments;
-use crate::features::{BEAT, FRAME_RATE, FeatureError, FeatureRow, StreamingExtractor};
+use crate::features::{FRAME_RATE, FeatureError, FeatureRow, StreamingExtractor};
 use crate::motion::Pose;
 use crate::rhythm::{Bpm, TrackerConfig};
 
@@ -169,8 +169,6 @@ pub struct GenerationStage<M> {
     /// Feature rows heard, the first at frame `rows_from`.
     rows: Vec<FeatureRow>,
     rows_from: usize,
-    /// Frames the heard rows mark as beats, every one.
-    beats: Vec<usize>,
     envelope: Vec<f32>,
     tempo: Option<Bpm>,
     segments: Segments,
@@ -185,7 +183,6 @@ impl<M: BorrowMut<HopMaker>> GenerationStage<M> {
             config,
             rows: Vec::new(),
             rows_from: 0,
-            beats: Vec::new(),
             envelope: Vec::new(),
             tempo: None,
             segments: Segments::default(),
@@ -202,13 +199,6 @@ impl<M: BorrowMut<HopMaker>> GenerationStage<M> {
             changes,
             ..
         } = update;
-        let first = self.rows_from + self.rows.len();
-        self.beats.extend(
-            (first..)
-                .zip(&rows)
-                .filter(|(_, r)| r[BEAT.start] > 0.5)
-                .map(|(t, _)| t),
-        );
         self.rows.append(&mut rows);
         if self.rows.len() > 2 * ROWS_KEPT {
             self.rows.drain(..ROWS_KEPT);
@@ -236,11 +226,6 @@ impl<M: BorrowMut<HopMaker>> GenerationStage<M> {
     /// Whether the music has ended.
     pub fn ended(&self) -> bool {
         self.ended.is_some()
-    }
-
-    /// The frames the heard rows marked as beats (the streamed beat column), every one.
-    pub fn beat_frames(&self) -> &[usize] {
-        &self.beats
     }
 
     /// Feature rows heard so far.

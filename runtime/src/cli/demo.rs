@@ -116,7 +116,10 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     };
     let report = run_player(
         &robot,
-        &Output::Sim { fast: false },
+        &Output::Sim {
+            fast: false,
+            lag: std::time::Duration::ZERO,
+        },
         player,
         &mut pipeline.targets,
         &play,

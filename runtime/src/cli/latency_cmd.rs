@@ -7,10 +7,9 @@ use crate::audio::file_source::{FileSource, PlaybackOptions};
 use crate::audio::live::{LiveAudio, LiveEvent};
 use crate::audio::source::AudioSource;
 use crate::audio::wav::{WavFormat, write_wav};
-use crate::bus::sim::SimTransport;
 use crate::clock::{Clock, MusicClock, SystemClock};
 use crate::latency::{ClickDetector, ClickProbe, ClickTrack, measure};
-use crate::playback::{Hooks, PlayConfig, Player, Recording, SimWallClock};
+use crate::playback::{Hooks, PlayConfig, Player, Recording};
 use crate::robot::Robot;
 use anyhow::{Context, bail};
 use clap::Args;
@@ -184,28 +183,14 @@ pub fn run(args: LatencyArgs) -> anyhow::Result<()> {
         robot.joints[joint].name,
         probe.amplitude().to_degrees()
     );
-    let report = if args.sim {
-        let mut sim = robot.sim_bus().context("building the simulated servos")?;
-        sim.set_goal_log(false);
-        for j in &robot.joints {
-            if let Some(servo) = sim.servo_mut(j.id) {
-                servo.faults.lag = Duration::from_millis(args.sim_lag_ms);
-            }
-        }
-        let mut bus = robot
-            .bus(SimTransport::new(sim))
-            .context("setting goal limits on the simulated bus")?;
-        player.run(
-            &mut bus,
-            &mut SimWallClock::start(),
-            &mut probe,
-            &config,
-            hooks,
-        )?
-    } else {
-        let output = Output::from_args(false, false, args.port.as_deref());
-        run_player(&robot, &output, player, &mut probe, &config, hooks)?
+    let output = match Output::from_args(args.sim, false, args.port.as_deref()) {
+        Output::Sim { fast, .. } => Output::Sim {
+            fast,
+            lag: Duration::from_millis(args.sim_lag_ms),
+        },
+        other => other,
     };
+    let report = run_player(&robot, &output, player, &mut probe, &config, hooks)?;
     let _ = audio_thread.join();
     let clicks = listener.join().unwrap_or_default();
     super::output::ending(&report.ended)?;

@@ -19,6 +19,8 @@ pub enum Output {
     Sim {
         /// Run as fast as the machine goes instead of in real time.
         fast: bool,
+        /// Every servo follows its goals this late ([`crate::bus::sim::Faults::lag`]).
+        lag: std::time::Duration,
     },
     /// `--port link:DEVICE`: the MCU firmware's link.
     Link(String),
@@ -30,12 +32,18 @@ impl Output {
     /// From `--sim`, `--fast` and `--port`.
     pub fn from_args(sim: bool, fast: bool, port: Option<&str>) -> Self {
         match port {
-            _ if sim => Output::Sim { fast },
+            _ if sim => Output::Sim {
+                fast,
+                lag: std::time::Duration::ZERO,
+            },
             Some(p) => match link_device(p) {
                 Some(device) => Output::Link(device.to_string()),
                 None => Output::Serial(p.to_string()),
             },
-            None => Output::Sim { fast },
+            None => Output::Sim {
+                fast,
+                lag: std::time::Duration::ZERO,
+            },
         }
     }
 }
@@ -68,10 +76,15 @@ pub fn run_player(
     hooks: Hooks<'_>,
 ) -> anyhow::Result<PlayReport> {
     Ok(match output {
-        Output::Sim { fast } => {
+        Output::Sim { fast, lag } => {
             let mut sim = robot.sim_bus().context("building the simulated servos")?;
             // Nothing reads the goal log here, and a demo may play for hours.
             sim.set_goal_log(false);
+            for j in &robot.joints {
+                if let Some(servo) = sim.servo_mut(j.id) {
+                    servo.faults.lag = *lag;
+                }
+            }
             let transport = SimTransport::new(sim);
             let mut bus = robot
                 .bus(transport)

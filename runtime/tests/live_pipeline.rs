@@ -78,7 +78,12 @@ impl WindowGenerator for OnsetArm {
 
 /// Live mode on the groove; `beat_sync` retimes each hop (the music-clock check assumes the
 /// generator's own timing, so it runs only without it).
+/// One real-time run at a time: each plays a groove on the wall clock with its threads, and
+/// four side by side on a two-core machine shift the output loop against the music clock.
+static REAL_TIME: Mutex<()> = Mutex::new(());
+
 fn run(mode: LiveMode, beat_sync: Option<BeatSync>) {
+    let _one_at_a_time = REAL_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let groove = Groove {
         bpm: 120.0,
         bars: 6,

@@ -92,6 +92,7 @@ fn run_dance(args: &EvalArgs) -> anyhow::Result<()> {
         &args.dance,
         &LoadOptions {
             trim_non_finite: true,
+            ..LoadOptions::default()
         },
     )?;
     let (beats, song_frames) = match &args.beats {

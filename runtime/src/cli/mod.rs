@@ -3,6 +3,7 @@
 mod audio_cmd;
 mod bus_cmd;
 mod calibrate;
+mod dance_file;
 mod demo;
 mod eval_cmd;
 mod features_cmd;

@@ -6,7 +6,8 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::{Args, Subcommand};
 
-use crate::motion::io::{LoadOptions, load, save};
+use super::dance_file::DanceFileArgs;
+use crate::motion::io::{load, save};
 use crate::motion::resample::to_fps;
 use crate::motion::{Fps, Motion};
 
@@ -19,13 +20,13 @@ pub struct MotionArgs {
 
 #[derive(Debug, Subcommand)]
 enum MotionCommand {
-    /// Format, frames, frame rate, duration, root travel and non-finite frames of a file.
+    /// Format, frames, frame rate, duration, root travel and non-finite frames of a file;
+    /// for a BVH, the skeleton family, units, up axis, rest pose and joint mapping.
     Info {
         /// A .pkl (AIST++, EDGE), .npz (pamd, AMASS, dance-with-melody) or .bvh file.
         file: PathBuf,
-        /// Keep the longest run of finite frames instead of failing on NaN.
-        #[arg(long)]
-        trim_non_finite: bool,
+        #[command(flatten)]
+        read: DanceFileArgs,
     },
     /// Convert any readable motion to a pamd .npz or a .bvh, resampled.
     Convert {
@@ -36,9 +37,8 @@ enum MotionCommand {
         /// Output frame rate, frames per second.
         #[arg(long, default_value_t = 30.0, value_parser = parse_fps)]
         fps: f64,
-        /// Keep the longest run of finite frames instead of failing on NaN.
-        #[arg(long)]
-        trim_non_finite: bool,
+        #[command(flatten)]
+        read: DanceFileArgs,
         /// Replace the output if it exists.
         #[arg(long)]
         force: bool,
@@ -53,11 +53,8 @@ fn parse_fps(s: &str) -> Result<f64, String> {
 /// Run `pamd motion`.
 pub fn run(args: MotionArgs) -> anyhow::Result<()> {
     match args.command {
-        MotionCommand::Info {
-            file,
-            trim_non_finite,
-        } => {
-            let m = load(&file, &LoadOptions { trim_non_finite })
+        MotionCommand::Info { file, read } => {
+            let m = load(&file, &read.options()?)
                 .with_context(|| format!("reading {}", file.display()))?;
             print!("{}", describe(&m));
             Ok(())
@@ -66,11 +63,11 @@ pub fn run(args: MotionArgs) -> anyhow::Result<()> {
             input,
             output,
             fps,
-            trim_non_finite,
+            read,
             force,
         } => {
             let target = OutFile::check(&output, &[&input], force)?;
-            let m = load(&input, &LoadOptions { trim_non_finite })
+            let m = load(&input, &read.options()?)
                 .with_context(|| format!("reading {}", input.display()))?;
             let fps = Fps::new(fps)?;
             let mut out = to_fps(&m, fps);
@@ -104,7 +101,7 @@ fn describe(m: &Motion) -> String {
         ),
         None => "0".into(),
     };
-    format!(
+    let mut out = format!(
         "format:      {}\nframes:      {}\nfps:         {:.4}\nduration:    {:.3} s\nroot travel: {:.2} m over the floor, {:.2} m in 3D\nnon-finite:  {}\n",
         m.meta.source_format.as_deref().unwrap_or("unknown"),
         m.len(),
@@ -113,5 +110,30 @@ fn describe(m: &Motion) -> String {
         floor,
         total,
         non_finite
-    )
+    );
+    if let Some(s) = &m.meta.source_skeleton {
+        out += &format!(
+            "skeleton:    {} names, {} joints\nunits:       {} (hip to ankle {:.2})\nup axis:     {}\nrest pose:   {}\n",
+            s.family, s.joints, s.units, s.leg_length, s.up, s.rest
+        );
+        out += "mapping:     SMPL joint <- source joint\n";
+        for (smpl, src) in &s.mapping {
+            out += &format!("  {smpl:<11} <- {src}\n");
+        }
+        let missing: Vec<&str> = crate::motion::skeleton::NAMES
+            .iter()
+            .filter(|n| !s.mapping.iter().any(|(m, _)| m == *n))
+            .copied()
+            .collect();
+        if !missing.is_empty() {
+            out += &format!(
+                "no source:   {} (they turn with their parents)\n",
+                missing.join(", ")
+            );
+        }
+        if !s.unmapped.is_empty() {
+            out += &format!("ignored:     {}\n", s.unmapped.join(", "));
+        }
+    }
+    out
 }

@@ -2,7 +2,7 @@
 
 use super::out_file::{OutFile, save_recording, stream_recording};
 use super::output::{Output, bus_summary, run_player};
-use crate::motion::io::{LoadOptions, load};
+use crate::motion::io::load;
 use crate::motion::{Fps, resample};
 use crate::playback::Hooks;
 use crate::playback::music::{Music, MusicError};
@@ -58,9 +58,8 @@ pub struct PlayArgs {
     /// Replace the --record file if it exists.
     #[arg(long)]
     force: bool,
-    /// Keep the longest finite stretch of a file with NaN frames instead of refusing it.
-    #[arg(long)]
-    trim_non_finite: bool,
+    #[command(flatten)]
+    read: super::dance_file::DanceFileArgs,
     /// Keep torque on at the end (the robot holds its rest pose).
     #[arg(long)]
     hold: bool,
@@ -158,11 +157,11 @@ pub fn run(args: PlayArgs) -> anyhow::Result<()> {
 /// Read a dance file, keeping only its first `seconds` when given (`--seconds`).
 pub fn load_excerpt(
     file: &std::path::Path,
-    trim_non_finite: bool,
+    read: &super::dance_file::DanceFileArgs,
     seconds: Option<f64>,
 ) -> anyhow::Result<crate::motion::Motion> {
-    let options = LoadOptions { trim_non_finite };
-    let mut motion = load(file, &options).with_context(|| format!("reading {}", file.display()))?;
+    let mut motion =
+        load(file, &read.options()?).with_context(|| format!("reading {}", file.display()))?;
     if let Some(seconds) = seconds {
         if seconds.is_nan() || seconds <= 0.0 {
             bail!("--seconds must be positive, got {seconds}");
@@ -175,7 +174,7 @@ pub fn load_excerpt(
 
 /// Load, resample to 30 fps and retarget a dance file.
 pub fn retarget_file(args: &PlayArgs, robot: &Robot) -> anyhow::Result<RobotTrajectory> {
-    let motion = load_excerpt(&args.file, args.trim_non_finite, args.seconds)?;
+    let motion = load_excerpt(&args.file, &args.read, args.seconds)?;
     let motion = resample::to_fps(&motion, Fps::CONTRACT);
     if motion.poses.len() < 2 {
         bail!(

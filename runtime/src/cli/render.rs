@@ -43,9 +43,8 @@ pub struct RenderArgs {
     /// GIF width in pixels.
     #[arg(long, default_value_t = 640)]
     width: u32,
-    /// Keep the longest finite stretch of a file with NaN frames instead of refusing it.
-    #[arg(long)]
-    trim_non_finite: bool,
+    #[command(flatten)]
+    read: super::dance_file::DanceFileArgs,
     /// Replace the output if it exists.
     #[arg(long)]
     force: bool,
@@ -57,7 +56,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let mut inputs = vec![args.file.as_path()];
     inputs.extend(args.music.as_deref());
     let target = OutFile::check(&args.output, &inputs, args.force)?;
-    let motion = super::play::load_excerpt(&args.file, args.trim_non_finite, args.seconds)?;
+    let motion = super::play::load_excerpt(&args.file, &args.read, args.seconds)?;
     if format == Format::Bvh {
         save(target.partial(), &motion)
             .with_context(|| format!("writing {}", args.output.display()))?;

@@ -11,8 +11,9 @@ pub mod frame;
 pub mod io;
 pub mod pose;
 pub mod resample;
+pub mod rig;
 pub mod rotation;
 pub mod skeleton;
 
 pub use io::MotionError;
-pub use pose::{Fps, Metadata, Motion, Pose, Trimmed};
+pub use pose::{Fps, Metadata, Motion, Pose, SourceSkeleton, Trimmed};

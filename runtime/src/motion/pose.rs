@@ -132,6 +132,30 @@ pub struct Metadata {
     /// Frames cut from the source because they were not finite.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub trimmed: Option<Trimmed>,
+    /// The source skeleton and how it was mapped onto SMPL, where it was not SMPL's own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source_skeleton: Option<SourceSkeleton>,
+}
+
+/// A source skeleton as `pamd motion info` reports it: what it was read as.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SourceSkeleton {
+    /// The naming family its names look like (`Mixamo`, `CMU`, ...).
+    pub family: String,
+    /// Joints in the file.
+    pub joints: usize,
+    /// The up axis of its world (`y` or `z`).
+    pub up: String,
+    /// Its rest pose and how the calibration used it.
+    pub rest: String,
+    /// Its units, as the legs' length says (`centimetres`, ...).
+    pub units: String,
+    /// Hip to ankle, file units.
+    pub leg_length: f32,
+    /// SMPL joint name and the source joint that plays it.
+    pub mapping: Vec<(String, String)>,
+    /// Source joints that play no SMPL joint (fingers, twist and end bones...).
+    pub unmapped: Vec<String>,
 }
 
 /// A body motion: poses at a fixed frame rate in the z-up world.

@@ -88,12 +88,22 @@ pub enum MotionError {
         /// How many frames hold one.
         frames: usize,
     },
-    /// A BVH file that does not parse or does not hold the SMPL skeleton.
+    /// A BVH file that does not parse, or whose skeleton cannot be mapped onto SMPL.
     #[error("{}: line {line}: {reason}", path.display())]
     Bvh {
         /// The file.
         path: PathBuf,
         /// The 1-based line number.
+        line: usize,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A `--skeleton-map` file that cannot be used with this skeleton.
+    #[error("{}: line {line}: {reason}", path.display())]
+    SkeletonMap {
+        /// The map file.
+        path: PathBuf,
+        /// The 1-based line of the entry.
         line: usize,
         /// What is wrong.
         reason: String,

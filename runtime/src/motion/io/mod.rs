@@ -8,7 +8,7 @@
 //! | `.npz` | `motion` | [`pamd_file`] (the project's own) |
 //! | `.npz` | `poses` | [`smpl_npz`] AMASS (z-up) |
 //! | `.npz` | `smpl_poses` | [`smpl_npz`] dance-with-melody (y-up) |
-//! | `.bvh` | | [`bvh`] (SMPL-named skeleton, y-up) |
+//! | `.bvh` | | [`bvh`] (any humanoid skeleton, y-up or z-up) |
 
 pub mod aist;
 mod assemble;
@@ -26,13 +26,18 @@ use std::path::Path;
 pub use error::MotionError;
 
 use crate::motion::pose::Motion;
+use crate::motion::rig::{SkeletonMap, UpAxis};
 
 /// How to read a motion file.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct LoadOptions {
     /// Keep the longest run of finite frames instead of failing on NaN or infinite values;
     /// what was cut is recorded in [`crate::motion::Metadata::trimmed`].
     pub trim_non_finite: bool,
+    /// For BVH: which joint is which, where the names do not say.
+    pub skeleton_map: Option<SkeletonMap>,
+    /// For BVH: the file's up axis, where finding it from the head's height is not wanted.
+    pub up: Option<UpAxis>,
 }
 
 fn extension(path: &Path) -> String {

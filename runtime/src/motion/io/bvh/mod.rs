@@ -1,0 +1,287 @@
+//! BVH motion capture files of any humanoid skeleton, read, and SMPL-named BVH written.
+//!
+//! A file's joints are recognised by their names in the common rigs' families (Mixamo,
+//! CMU, HumanIK, LAFAN1, Blender, Bandai-Namco, Unreal, 3ds Max, SMPL; see
+//! [`crate::motion::rig::names`]) or by a `--skeleton-map` file, and its motion is
+//! retargeted onto SMPL by the source's own forward kinematics, whatever its rest pose
+//! ([`crate::motion::rig::to_smpl`]). Channels: any order, three or six a joint; position
+//! channels on a joint other than the root are read as its translation where they hold
+//! about its offset, and added to the offset where they hold about zero. Units are found
+//! from the legs' length (the root's travel is scaled by it) and the up axis from where the
+//! head is; extra joints (a root above the hips, fingers, twist and end bones) are carried
+//! through the kinematics and otherwise ignored.
+//!
+//! Written files have the SMPL skeleton, y-up, in centimetres ([`write`]).
+
+mod text;
+mod write;
+
+use std::path::Path;
+
+use glam::{Quat, Vec3};
+
+pub use write::{to_string, write};
+
+use super::LoadOptions;
+use super::assemble;
+use super::error::MotionError;
+use crate::motion::pose::{Metadata, Motion, SourceSkeleton};
+use crate::motion::rig::names::family;
+use crate::motion::rig::{Rig, RigJoint, RigPose, RigRetarget, SmplMapping};
+use crate::motion::rotation::Axis;
+use crate::motion::skeleton::Joint;
+use text::{BvhText, Channel};
+
+/// How a non-root joint's position channels are read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Translation {
+    /// No position channels: the rest offset.
+    Offset,
+    /// The channels hold the translation itself (Maya and MotionBuilder exports).
+    Absolute,
+    /// The channels hold a displacement from the offset.
+    Added,
+}
+
+fn translations(bvh: &BvhText) -> Vec<Translation> {
+    let mut at = 0;
+    let frames = bvh.bad.len();
+    bvh.joints
+        .iter()
+        .map(|j| {
+            let start = at;
+            at += j.channels.len();
+            if j.parent.is_none() {
+                return Translation::Absolute;
+            }
+            if !j.channels.iter().any(|c| matches!(c, Channel::Position(_))) {
+                return Translation::Offset;
+            }
+            // The channels' median over the frames: near the offset or near zero?
+            let mut v = Vec3::ZERO;
+            for (k, c) in j.channels.iter().enumerate() {
+                if let Channel::Position(axis) = c {
+                    let mut xs: Vec<f32> = (0..frames)
+                        .map(|f| bvh.values[f * bvh.per_frame + start + k])
+                        .filter(|x| x.is_finite())
+                        .collect();
+                    xs.sort_by(f32::total_cmp);
+                    let m = xs.get(xs.len() / 2).copied().unwrap_or(0.0);
+                    set_axis(&mut v, *axis, m);
+                }
+            }
+            let offset_on_axes = position_axes(&j.channels, j.offset);
+            if (v - offset_on_axes).length() < v.length() {
+                Translation::Absolute
+            } else {
+                Translation::Added
+            }
+        })
+        .collect()
+}
+
+fn set_axis(v: &mut Vec3, axis: Axis, value: f32) {
+    match axis {
+        Axis::X => v.x = value,
+        Axis::Y => v.y = value,
+        Axis::Z => v.z = value,
+    }
+}
+
+/// The offset's components on the axes the channels position.
+fn position_axes(channels: &[Channel], offset: Vec3) -> Vec3 {
+    let mut v = Vec3::ZERO;
+    for c in channels {
+        if let Channel::Position(axis) = c {
+            let o = match axis {
+                Axis::X => offset.x,
+                Axis::Y => offset.y,
+                Axis::Z => offset.z,
+            };
+            set_axis(&mut v, *axis, o);
+        }
+    }
+    v
+}
+
+fn frame_pose(bvh: &BvhText, how: &[Translation], f: usize) -> RigPose {
+    let n = bvh.joints.len();
+    let mut locals = Vec::with_capacity(n);
+    let mut trans = Vec::with_capacity(n);
+    let mut at = f * bvh.per_frame;
+    for (j, how) in bvh.joints.iter().zip(how) {
+        let mut rot = Quat::IDENTITY;
+        let mut t = j.offset;
+        for c in &j.channels {
+            let v = bvh.values[at];
+            at += 1;
+            match c {
+                Channel::Rotation(axis) => rot *= axis.rotation(v.to_radians()),
+                Channel::Position(axis) => match how {
+                    Translation::Added => {
+                        let base = match axis {
+                            Axis::X => j.offset.x,
+                            Axis::Y => j.offset.y,
+                            Axis::Z => j.offset.z,
+                        };
+                        set_axis(&mut t, *axis, base + v);
+                    }
+                    _ => set_axis(&mut t, *axis, v),
+                },
+            }
+        }
+        locals.push(rot.normalize());
+        trans.push(t);
+    }
+    RigPose {
+        locals,
+        translations: trans,
+    }
+}
+
+/// The units the legs' length suggests.
+fn units(leg: f32) -> &'static str {
+    match leg {
+        l if (0.25..2.5).contains(&l) => "metres",
+        l if (25.0..250.0).contains(&l) => "centimetres",
+        l if (250.0..2500.0).contains(&l) => "millimetres",
+        _ => "unknown (scaled by the legs)",
+    }
+}
+
+/// Parse BVH text into a z-up SMPL motion.
+pub fn parse(text: &str, path: &Path, options: &LoadOptions) -> Result<Motion, MotionError> {
+    let bvh = text::parse_text(text, path)?;
+    let rig = Rig {
+        joints: bvh
+            .joints
+            .iter()
+            .map(|j| RigJoint {
+                name: j.name.clone(),
+                line: j.line,
+                parent: j.parent,
+                offset: j.offset,
+            })
+            .collect(),
+    };
+    let mapping =
+        SmplMapping::find(&rig, options.skeleton_map.as_ref()).map_err(|e| match e.map_file {
+            Some(map) => MotionError::SkeletonMap {
+                path: map,
+                line: e.line,
+                reason: e.reason,
+            },
+            None => MotionError::Bvh {
+                path: path.into(),
+                line: e.line,
+                reason: e.reason,
+            },
+        })?;
+    let (range, trimmed) = assemble::finite_range(path, &bvh.bad, options)?;
+    let how = translations(&bvh);
+    let frames: Vec<RigPose> = range.clone().map(|f| frame_pose(&bvh, &how, f)).collect();
+    let retarget = RigRetarget::new(&rig, &mapping, &frames, options.up);
+    let poses = frames
+        .iter()
+        .map(|f| retarget.pose(&rig.forward(f)))
+        .collect();
+    let leg = 1.0 / retarget.scale
+        * (crate::motion::skeleton::OFFSETS[Joint::LKnee.index()].length()
+            + crate::motion::skeleton::OFFSETS[Joint::LAnkle.index()].length());
+    let names: Vec<String> = rig.joints.iter().map(|j| j.name.clone()).collect();
+    let source_skeleton = SourceSkeleton {
+        family: family(&names).into(),
+        joints: rig.joints.len(),
+        up: match retarget.up {
+            crate::motion::rig::UpAxis::Y => "y",
+            crate::motion::rig::UpAxis::Z => "z",
+        }
+        .into(),
+        rest: retarget.rest.describe().into(),
+        units: units(leg).into(),
+        leg_length: leg,
+        mapping: Joint::ALL
+            .iter()
+            .filter_map(|j| {
+                mapping.source[j.index()].map(|s| (j.name().to_string(), names[s].clone()))
+            })
+            .collect(),
+        unmapped: mapping
+            .unmapped(&rig)
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+    };
+    Ok(Motion {
+        fps: bvh.fps,
+        poses,
+        contacts: None,
+        meta: Metadata {
+            source_file: Some(path.display().to_string()),
+            source_format: Some("bvh".into()),
+            trimmed,
+            source_skeleton: Some(source_skeleton),
+            ..Metadata::default()
+        },
+    })
+}
+
+/// Read a BVH file.
+pub fn read(path: &Path, options: &LoadOptions) -> Result<Motion, MotionError> {
+    let text = std::fs::read_to_string(path).map_err(|source| MotionError::Io {
+        path: path.into(),
+        source,
+    })?;
+    parse(&text, path, options)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::Fps;
+    use proptest::prelude::*;
+
+    fn small() -> String {
+        to_string(&Motion {
+            fps: Fps::CONTRACT,
+            poses: vec![Pose::standing(); 2],
+            contacts: None,
+            meta: Metadata::default(),
+        })
+    }
+
+    #[test]
+    fn every_truncation_is_an_error() {
+        let text = small();
+        let opts = LoadOptions::default();
+        assert!(parse(&text, Path::new("a.bvh"), &opts).is_ok());
+        // Cut at the start of a token, so that at least one whole token is lost.
+        let bytes = text.as_bytes();
+        for cut in (1..text.len())
+            .filter(|&c| bytes[c - 1].is_ascii_whitespace() && !bytes[c].is_ascii_whitespace())
+        {
+            assert!(
+                parse(&text[..cut], Path::new("a.bvh"), &opts).is_err(),
+                "cut at {cut}"
+            );
+        }
+        let huge = text.replace("Frames: 2", "Frames: 1e30");
+        let e = parse(&huge, Path::new("a.bvh"), &opts)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("frame 2 of 75 values"), "{e}");
+    }
+
+    proptest! {
+        #[test]
+        fn mutated_files_never_panic(flips in prop::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..8)) {
+            let mut bytes = small().into_bytes();
+            for (i, b) in flips {
+                let at = i.index(bytes.len());
+                bytes[at] = b;
+            }
+            let text = String::from_utf8_lossy(&bytes);
+            let _ = parse(&text, Path::new("m.bvh"), &LoadOptions::default());
+        }
+    }
+}

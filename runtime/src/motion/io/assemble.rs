@@ -242,6 +242,7 @@ mod tests {
         let bad = [true, false, false, true, false, false, false, true];
         let trim = LoadOptions {
             trim_non_finite: true,
+            ..LoadOptions::default()
         };
         let (r, t) = finite_range(p, &bad, &trim).unwrap();
         assert_eq!(r, 4..7);

@@ -6,6 +6,7 @@
 pub mod map_file;
 pub mod mapping;
 pub mod names;
+pub mod rerig;
 pub mod skeleton;
 pub mod to_smpl;
 

@@ -160,6 +160,8 @@ pub struct RigRetarget {
     plans: [Plan; JOINTS],
     /// SMPL metres per source unit, from the legs' lengths.
     pub scale: f32,
+    /// The source's hip-to-ankle length, its own units.
+    pub source_leg: f32,
     /// The source world's up axis.
     pub up: UpAxis,
     /// What the rest pose was.
@@ -180,8 +182,11 @@ impl RigRetarget {
             (Some(h), Some(a)) => rig.path_length(a, h),
             _ => 0.0,
         };
-        let smpl_leg =
-            OFFSETS[Joint::LKnee.index()].length() + OFFSETS[Joint::LAnkle.index()].length();
+        let smpl_leg = 0.5
+            * (OFFSETS[Joint::LKnee.index()].length()
+                + OFFSETS[Joint::LAnkle.index()].length()
+                + OFFSETS[Joint::RKnee.index()].length()
+                + OFFSETS[Joint::RAnkle.index()].length());
         let source_leg = 0.5 * (leg(Joint::LHip, Joint::LAnkle) + leg(Joint::RHip, Joint::RAnkle));
         let scale = if source_leg > 0.0 {
             smpl_leg / source_leg
@@ -259,20 +264,23 @@ impl RigRetarget {
         };
 
         let mut hinges = [None; JOINTS];
-        for (upper, mid, low, bend) in [
-            (Joint::LHip, Joint::LKnee, Joint::LAnkle, Vec3::NEG_Z),
-            (Joint::RHip, Joint::RKnee, Joint::RAnkle, Vec3::NEG_Z),
-            (Joint::LShoulder, Joint::LElbow, Joint::LWrist, Vec3::Z),
-            (Joint::RShoulder, Joint::RElbow, Joint::RWrist, Vec3::Z),
+        // Knees bend about SMPL's x axis, elbows about its y axis.
+        for (upper, mid, low, axis) in [
+            (Joint::LHip, Joint::LKnee, Joint::LAnkle, Vec3::X),
+            (Joint::RHip, Joint::RKnee, Joint::RAnkle, Vec3::X),
+            (Joint::LShoulder, Joint::LElbow, Joint::LWrist, Vec3::Y),
+            (Joint::RShoulder, Joint::RElbow, Joint::RWrist, Vec3::Y),
         ] {
             if let (Some(c), Some(a)) = (src(mid), src(low)) {
-                hinges[upper.index()] = Some((c, a, OFFSETS[mid.index()].cross(bend).normalize()));
+                let lower = OFFSETS[low.index()].normalize();
+                hinges[upper.index()] = Some((c, a, axis, axis.dot(lower)));
             }
         }
         let rest = rig.forward(&rig.rest());
         let mut me = Self {
             plans,
             scale,
+            source_leg,
             up,
             rest: RestPose::TPose,
             world,
@@ -388,11 +396,6 @@ impl RigRetarget {
             _ => 0.0,
         };
         use Joint::*;
-        if std::env::var_os("PAMD_DEBUG_RIG").is_some() {
-            for j in Joint::ALL {
-                eprintln!("rest off {:>10} {:6.1}", j.name(), off(j));
-            }
-        }
         let limits: [(&[Joint], f32); 3] = [
             (&[LHip, RHip, LKnee, RKnee], 45.0),
             (&[Spine1, Spine2, Neck], 65.0),
@@ -455,14 +458,15 @@ fn with_calib(plan: Plan, calib: Quat) -> Plan {
 }
 
 /// A hip's or a shoulder's hinge: the source joints of the knee (elbow) and ankle (wrist),
-/// and the axis, in the SMPL joint's own frame, about which the limb below it bends.
-type Hinge = (usize, usize, Vec3);
+/// the axis the knee (elbow) turns about in SMPL, and the constant that axis makes with the
+/// lower bone's direction whatever the bend, in the upper joint's frame.
+type Hinge = (usize, usize, Vec3, f32);
 
-/// Mean squared angle between the limb's bend axis, as this plan puts it in the SMPL
-/// joint's frame, and SMPL's hinge axis, over the frames where the limb bends over 20°.
+/// How far the lower bone strays from the cone a hinge about SMPL's axis keeps it on, as
+/// this plan puts it in the upper joint's frame, over the frames where the limb bends over 15°.
 fn hinge_cost(
     plan: &Plan,
-    (c, a, h): Hinge,
+    (c, a, axis, on_cone): Hinge,
     sample: &[RigGlobals],
     g: &[[Quat; JOINTS]],
     j: Joint,
@@ -471,12 +475,14 @@ fn hinge_cost(
     for (f, gs) in sample.iter().zip(g) {
         let upper = f.positions[c] - f.positions[src_of(plan)];
         let lower = f.positions[a] - f.positions[c];
-        let normal = upper.cross(lower);
-        if normal.length() < 20f32.to_radians().sin() * upper.length() * lower.length() {
+        let (Some(u), Some(l)) = (upper.try_normalize(), lower.try_normalize()) else {
+            continue;
+        };
+        if u.angle_between(l) < 15f32.to_radians() {
             continue;
         }
-        let local = solve(plan, f, gs, j).inverse() * normal.normalize();
-        sum += f64::from(local.angle_between(h)).powi(2);
+        let local = solve(plan, f, gs, j).inverse() * l;
+        sum += f64::from(axis.dot(local) - on_cone).powi(2);
         n += 1;
     }
     if n < 5 { f64::INFINITY } else { sum / n as f64 }

@@ -185,9 +185,7 @@ pub fn parse(text: &str, path: &Path, options: &LoadOptions) -> Result<Motion, M
         .iter()
         .map(|f| retarget.pose(&rig.forward(f)))
         .collect();
-    let leg = 1.0 / retarget.scale
-        * (crate::motion::skeleton::OFFSETS[Joint::LKnee.index()].length()
-            + crate::motion::skeleton::OFFSETS[Joint::LAnkle.index()].length());
+    let leg = retarget.source_leg;
     let names: Vec<String> = rig.joints.iter().map(|j| j.name.clone()).collect();
     let source_skeleton = SourceSkeleton {
         family: family(&names).into(),
@@ -238,7 +236,7 @@ pub fn read(path: &Path, options: &LoadOptions) -> Result<Motion, MotionError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::motion::Fps;
+    use crate::motion::{Fps, Pose};
     use proptest::prelude::*;
 
     fn small() -> String {

@@ -150,6 +150,7 @@ fn every_file_loads_resamples_and_stands_up() {
                     &path,
                     &LoadOptions {
                         trim_non_finite: true,
+                        ..LoadOptions::default()
                     },
                 )
                 .unwrap();
@@ -210,6 +211,7 @@ fn dance_r_1_names_its_first_nan_frame() {
         &path,
         &LoadOptions {
             trim_non_finite: true,
+            ..LoadOptions::default()
         },
     )
     .unwrap();

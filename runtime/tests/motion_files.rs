@@ -422,6 +422,7 @@ fn bvh_errors_name_line_and_joint() {
         &path,
         &LoadOptions {
             trim_non_finite: true,
+            ..LoadOptions::default()
         },
     )
     .unwrap();
@@ -468,6 +469,7 @@ fn non_finite_frames_in_a_pamd_file() {
         &path,
         &LoadOptions {
             trim_non_finite: true,
+            ..LoadOptions::default()
         },
     )
     .unwrap();

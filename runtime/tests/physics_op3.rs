@@ -89,6 +89,45 @@ fn check(python: &Path, model: &Path, recording: &Path) -> (serde_json::Value, i
     (serde_json::from_str(line).unwrap(), code)
 }
 
+/// Play a dance file on the simulated OP3, record the goals and run the physics check on
+/// them; the check's report.
+fn play_and_check(
+    python: &Path,
+    model: &Path,
+    file: &Path,
+    name: &str,
+    seconds: Option<&str>,
+) -> serde_json::Value {
+    let recording = temp(&format!("{name}.rec.npz"));
+    let mut play = Command::new(PAMD);
+    play.arg("play")
+        .arg(file)
+        .args([
+            "--robot",
+            "op3",
+            "--sim",
+            "--fast",
+            "--trim-non-finite",
+            "--record",
+        ])
+        .arg(&recording);
+    if let Some(s) = seconds {
+        play.args(["--seconds", s]);
+    }
+    let played = play.output().unwrap();
+    assert!(
+        played.status.success(),
+        "pamd play {name}: {}",
+        String::from_utf8_lossy(&played.stderr)
+    );
+    let (result, code) = check(python, model, &recording);
+    eprintln!("{name}: {result}");
+    assert_eq!(result["fell"], false, "{name} fell: {result}");
+    assert_eq!(code, 0);
+    assert!(result["peak_effort_nm"].as_f64().unwrap() <= 5.0 + 1e-6);
+    result
+}
+
 fn dance_stays_up(name: &str) {
     let test = format!("physics_op3 {name}");
     let (Some(python), Some(dances), Some(model)) = (
@@ -98,27 +137,44 @@ fn dance_stays_up(name: &str) {
     ) else {
         return;
     };
-    let recording = temp(&format!("{name}.rec.npz"));
-    let played = Command::new(PAMD)
-        .arg("play")
-        .arg(dances.join(format!("{name}.npz")))
-        .args(["--robot", "op3", "--sim", "--fast", "--trim-non-finite"])
-        .args(["--seconds", SECONDS, "--record"])
-        .arg(&recording)
-        .output()
-        .unwrap();
-    assert!(
-        played.status.success(),
-        "pamd play {name}: {}",
-        String::from_utf8_lossy(&played.stderr)
+    let result = play_and_check(
+        &python,
+        &model,
+        &dances.join(format!("{name}.npz")),
+        name,
+        Some(SECONDS),
     );
-    let (result, code) = check(&python, &model, &recording);
-    eprintln!("{name}: {result}");
-    assert_eq!(result["fell"], false, "{name} fell: {result}");
-    assert_eq!(code, 0);
     // Soft start, 20 s of dance and the ease to rest were all simulated.
     assert!(result["seconds"].as_f64().unwrap() > 22.0, "{result}");
-    assert!(result["peak_effort_nm"].as_f64().unwrap() <= 5.0 + 1e-6);
+}
+
+/// Real BVH captures of other rigs (CMU, MakeHuman MHX, Poser, Motion Analysis names; see
+/// tests/fixtures/motion/bvh/SOURCES.md), retargeted and played: the OP3 stays up.
+#[test]
+fn bvh_captures_of_other_rigs_stay_up() {
+    let test = "physics_op3 bvh_captures_of_other_rigs_stay_up";
+    let (Some(python), Some(model)) = (
+        python(test),
+        common::shared_data("data/robots/robotis_op3/scene.xml", test),
+    ) else {
+        return;
+    };
+    let dir = workspace_root().join("tests/fixtures/motion/bvh");
+    for name in [
+        "cmu_12_03_walk",
+        "makehuman_mhx_zombie_walk",
+        "poser_cmu_02_02_walk",
+        "bvh_anim_mocapbank",
+    ] {
+        let result = play_and_check(
+            &python,
+            &model,
+            &dir.join(format!("{name}.bvh")),
+            name,
+            None,
+        );
+        assert!(result["seconds"].as_f64().unwrap() > 1.0, "{result}");
+    }
 }
 
 // With the OP3's former acceleration limit of 1500 deg/s^2 these cases fail: the first 20 s of

@@ -122,6 +122,7 @@ fn every_dance_plays_safely_on_every_shipped_robot() {
                     &file,
                     &LoadOptions {
                         trim_non_finite: true,
+                        ..LoadOptions::default()
                     },
                 )
                 .expect("loads when trimmed")

@@ -191,6 +191,7 @@ fn main() -> anyhow::Result<()> {
         &dance,
         &LoadOptions {
             trim_non_finite: true,
+            ..LoadOptions::default()
         },
     )
     .with_context(|| format!("reading {}", dance.display()))?;

@@ -41,6 +41,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             &path,
             &LoadOptions {
                 trim_non_finite: true,
+                ..LoadOptions::default()
             },
         )?;
         let motion = resample::to_fps(&motion, Fps::CONTRACT);

@@ -49,6 +49,7 @@ fn main() -> anyhow::Result<()> {
                 path.as_ref(),
                 &io::LoadOptions {
                     trim_non_finite: true,
+                    ..io::LoadOptions::default()
                 },
             )?;
             motion = resample::to_fps(&motion, Fps::CONTRACT);

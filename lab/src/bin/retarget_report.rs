@@ -62,6 +62,7 @@ fn main() -> anyhow::Result<()> {
             &motion_path,
             &LoadOptions {
                 trim_non_finite: true,
+                ..LoadOptions::default()
             },
         )?;
         let motion = resample::to_fps(&motion, Fps::CONTRACT);

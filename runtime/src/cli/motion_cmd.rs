@@ -7,7 +7,7 @@ use anyhow::Context;
 use clap::{Args, Subcommand};
 
 use super::dance_file::DanceFileArgs;
-use crate::motion::io::{load, save};
+use crate::motion::io::{SaveFormat, load, save_as};
 use crate::motion::resample::to_fps;
 use crate::motion::{Fps, Motion};
 
@@ -28,12 +28,16 @@ enum MotionCommand {
         #[command(flatten)]
         read: DanceFileArgs,
     },
-    /// Convert any readable motion to a pamd .npz or a .bvh, resampled.
+    /// Convert any readable motion (any BVH skeleton included) to a pamd .npz, an SMPL
+    /// .npz or an SMPL-named .bvh, resampled.
     Convert {
         /// The motion to read.
         input: PathBuf,
-        /// The file to write: .npz (pamd motion file) or .bvh.
+        /// The file to write: .npz (pamd motion file, or SMPL with --format smpl) or .bvh.
         output: PathBuf,
+        /// What to write (default: from the output's extension, .npz as pamd).
+        #[arg(long, value_enum)]
+        format: Option<OutFormat>,
         /// Output frame rate, frames per second.
         #[arg(long, default_value_t = 30.0, value_parser = parse_fps)]
         fps: f64,
@@ -43,6 +47,17 @@ enum MotionCommand {
         #[arg(long)]
         force: bool,
     },
+}
+
+/// What `motion convert` writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum OutFormat {
+    /// The project's own .npz: 151-float frames, contacts, provenance.
+    Pamd,
+    /// An AMASS-style SMPL .npz: axis-angle `poses`, `trans`, `mocap_framerate`, z-up.
+    Smpl,
+    /// BVH with the SMPL skeleton, y-up, centimetres.
+    Bvh,
 }
 
 fn parse_fps(s: &str) -> Result<f64, String> {
@@ -63,9 +78,16 @@ pub fn run(args: MotionArgs) -> anyhow::Result<()> {
             input,
             output,
             fps,
+            format,
             read,
             force,
         } => {
+            let format = match format {
+                Some(OutFormat::Pamd) => SaveFormat::Pamd,
+                Some(OutFormat::Smpl) => SaveFormat::SmplNpz,
+                Some(OutFormat::Bvh) => SaveFormat::Bvh,
+                None => SaveFormat::from_path(&output)?,
+            };
             let target = OutFile::check(&output, &[&input], force)?;
             let m = load(&input, &read.options()?)
                 .with_context(|| format!("reading {}", input.display()))?;
@@ -74,7 +96,7 @@ pub fn run(args: MotionArgs) -> anyhow::Result<()> {
             out.meta.generator.get_or_insert_with(|| {
                 format!("pamd {} motion convert", env!("CARGO_PKG_VERSION"))
             });
-            save(target.partial(), &out)
+            save_as(target.partial(), &out, format)
                 .with_context(|| format!("writing {}", output.display()))?;
             target.commit()?;
             println!(

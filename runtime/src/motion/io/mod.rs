@@ -104,14 +104,41 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Motion, MotionError> {
     }
 }
 
+/// What a motion can be written as.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SaveFormat {
+    /// The project's own `.npz` (151-float frames, contacts, provenance).
+    Pamd,
+    /// An AMASS-style SMPL `.npz` (axis-angle `poses`, `trans`, z-up).
+    SmplNpz,
+    /// BVH with the SMPL skeleton.
+    Bvh,
+}
+
+impl SaveFormat {
+    /// The format a file name asks for: `.bvh` BVH, `.npz` the project's own file.
+    pub fn from_path(path: &Path) -> Result<Self, MotionError> {
+        match extension(path).as_str() {
+            "npz" => Ok(Self::Pamd),
+            "bvh" => Ok(Self::Bvh),
+            other => Err(MotionError::UnknownFormat {
+                path: path.into(),
+                reason: format!("cannot write '.{other}' (expected .npz or .bvh)"),
+            }),
+        }
+    }
+}
+
 /// Write a motion: `.npz` as the project's own file, `.bvh` as BVH.
 pub fn save(path: &Path, motion: &Motion) -> Result<(), MotionError> {
-    match extension(path).as_str() {
-        "npz" => pamd_file::write(path, motion),
-        "bvh" => bvh::write(path, motion),
-        other => Err(MotionError::UnknownFormat {
-            path: path.into(),
-            reason: format!("cannot write '.{other}' (expected .npz or .bvh)"),
-        }),
+    save_as(path, motion, SaveFormat::from_path(path)?)
+}
+
+/// Write a motion in a given format.
+pub fn save_as(path: &Path, motion: &Motion, format: SaveFormat) -> Result<(), MotionError> {
+    match format {
+        SaveFormat::Pamd => pamd_file::write(path, motion),
+        SaveFormat::SmplNpz => smpl_npz::write(path, motion),
+        SaveFormat::Bvh => bvh::write(path, motion),
     }
 }

@@ -9,8 +9,9 @@ use std::path::Path;
 use super::LoadOptions;
 use super::assemble::{self, SmplArrays, Up};
 use super::error::MotionError;
-use super::npz::Npz;
+use super::npz::{self, Member, Npz};
 use crate::motion::pose::{Metadata, Motion};
+use crate::motion::rotation::quat_to_axis_angle;
 
 /// Which key set an SMPL `.npz` uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -76,4 +77,39 @@ pub fn from_npz(npz: &Npz, keys: Keys, options: &LoadOptions) -> Result<Motion, 
         up,
     };
     assemble::from_axis_angle(&arrays, meta, options)
+}
+
+/// Write a motion as an AMASS-style SMPL `.npz`: `poses` (N, 72) axis-angle, `trans` (N, 3)
+/// metres, z-up, `mocap_framerate`, and `betas` where the motion has them.
+pub fn write(path: &Path, motion: &Motion) -> Result<(), MotionError> {
+    if motion.is_empty() {
+        return Err(MotionError::Empty { path: path.into() });
+    }
+    let n = motion.len();
+    let mut poses = Vec::with_capacity(n * 72);
+    let mut trans = Vec::with_capacity(n * 3);
+    for p in &motion.poses {
+        for q in &p.rotations {
+            poses.extend(quat_to_axis_angle(*q).to_array().map(f64::from));
+        }
+        trans.extend(p.root.to_array().map(f64::from));
+    }
+    let betas: Vec<f64> = motion
+        .meta
+        .betas
+        .iter()
+        .flatten()
+        .map(|b| f64::from(*b))
+        .collect();
+    let (pose_shape, trans_shape, fps) = ([n, 72], [n, 3], [motion.fps.get()]);
+    let shape = [betas.len()];
+    let mut members = vec![
+        ("poses", Member::F64(&pose_shape, &poses)),
+        ("trans", Member::F64(&trans_shape, &trans)),
+        ("mocap_framerate", Member::F64(&[], &fps)),
+    ];
+    if !betas.is_empty() {
+        members.push(("betas", Member::F64(&shape, &betas)));
+    }
+    npz::write(path, &members)
 }

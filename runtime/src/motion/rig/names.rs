@@ -198,6 +198,8 @@ pub fn family(names: &[String]) -> &'static str {
         "SMPL"
     } else if any(&|n| n == "LHipJoint" || n == "LowerBack") {
         "CMU"
+    } else if any(&|n| n == "UpLeg_L" || n == "LoLeg_L") {
+        "MakeHuman MHX"
     } else if any(&|n| n.starts_with("upperleg01")) {
         "MakeHuman"
     } else if any(&|n| n.ends_with(".L") || n.ends_with(".l")) {

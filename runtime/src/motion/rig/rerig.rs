@@ -250,7 +250,7 @@ fn bone_child(j: Joint) -> Option<Joint> {
 
 /// Each SMPL joint's rig frame at the rest pose, in SMPL's body frame: the rig's global
 /// rotation is SMPL's times its inverse.
-fn rest_frames(style: RestStyle) -> [Quat; JOINTS] {
+fn rest_frames(style: RestStyle, names: &[Option<String>; JOINTS]) -> [Quat; JOINTS] {
     let mut b = [Quat::IDENTITY; JOINTS];
     for j in Joint::ALL {
         let parent = j.parent().map_or(Quat::IDENTITY, |p| b[p.index()]);
@@ -261,7 +261,9 @@ fn rest_frames(style: RestStyle) -> [Quat; JOINTS] {
                 Joint::RShoulder => Quat::from_rotation_z(45f32.to_radians()),
                 _ => parent,
             },
-            RestStyle::BonesAlongX => match bone_child(j) {
+            // A bone the rig does not carry (a hand without a joint inside it) has no
+            // direction to lay along: it keeps its parent's frame.
+            RestStyle::BonesAlongX => match bone_child(j).filter(|c| names[c.index()].is_some()) {
                 Some(c) => {
                     let roll = (37.0 * (j.index() % 5) as f32 - 60.0).to_radians();
                     Quat::from_rotation_x(roll)
@@ -345,9 +347,63 @@ fn layout(spec: &RigSpec, b: &[Quat; JOINTS]) -> Vec<OutJoint> {
     out
 }
 
+/// How the hierarchy's joints are written.
+struct Style<'a> {
+    axes: &'a str,
+    hips_offset: Vec3,
+    six_channels: bool,
+}
+
+/// Write joint `i` and everything below it.
+fn emit(
+    s: &mut String,
+    joints: &[OutJoint],
+    kids: &[Vec<usize>],
+    i: usize,
+    depth: usize,
+    style: &Style<'_>,
+) {
+    let j = &joints[i];
+    let pad = "\t".repeat(depth);
+    let kind = if j.parent.is_none() { "ROOT" } else { "JOINT" };
+    let hips = j.role == Role::Smpl(Joint::Pelvis);
+    let offset = if hips { style.hips_offset } else { j.offset };
+    let _ = writeln!(s, "{pad}{kind} {}\n{pad}{{", j.name);
+    let _ = writeln!(
+        s,
+        "{pad}\tOFFSET {:.6} {:.6} {:.6}",
+        offset.x, offset.y, offset.z
+    );
+    if j.parent.is_none() || style.six_channels || hips {
+        let _ = writeln!(
+            s,
+            "{pad}\tCHANNELS 6 Xposition Yposition Zposition {}",
+            style.axes
+        );
+    } else {
+        let _ = writeln!(s, "{pad}\tCHANNELS 3 {}", style.axes);
+    }
+    if kids[i].is_empty() {
+        let end = if j.offset.length() > 0.0 {
+            j.offset * 0.5
+        } else {
+            Vec3::X
+        };
+        let _ = writeln!(
+            s,
+            "{pad}\tEnd Site\n{pad}\t{{\n{pad}\t\tOFFSET {:.6} {:.6} {:.6}\n{pad}\t}}",
+            end.x, end.y, end.z
+        );
+    }
+    for &k in &kids[i] {
+        emit(s, joints, kids, k, depth + 1, style);
+    }
+    let _ = writeln!(s, "{pad}}}");
+}
+
 /// The motion as BVH text on the rig.
 pub fn to_bvh(motion: &Motion, spec: &RigSpec) -> String {
-    let b = rest_frames(spec.rest);
+    let b = rest_frames(spec.rest, &spec.family.names());
     let joints = layout(spec, &b);
     let u = spec.units_per_metre;
     let world = match spec.up {
@@ -369,69 +425,25 @@ pub fn to_bvh(motion: &Motion, spec: &RigSpec) -> String {
     };
 
     let mut s = String::from("HIERARCHY\n");
-    let children = |i: usize| {
-        joints
-            .iter()
-            .enumerate()
-            .filter(move |(_, j)| j.parent == Some(i))
+    let kids: Vec<Vec<usize>> = (0..joints.len())
+        .map(|i| {
+            (0..joints.len())
+                .filter(|&k| joints[k].parent == Some(i))
+                .collect()
+        })
+        .collect();
+    let style = Style {
+        axes,
+        hips_offset,
+        six_channels: spec.six_channels,
     };
-    fn emit(
-        s: &mut String,
-        joints: &[OutJoint],
-        i: usize,
-        depth: usize,
-        spec: &RigSpec,
-        axes: &str,
-        hips_offset: Vec3,
-        children: &dyn Fn(usize) -> Vec<usize>,
-    ) {
-        let j = &joints[i];
-        let pad = "\t".repeat(depth);
-        let kind = if j.parent.is_none() { "ROOT" } else { "JOINT" };
-        let offset = if j.role == Role::Smpl(Joint::Pelvis) {
-            hips_offset
-        } else {
-            j.offset
-        };
-        let _ = writeln!(s, "{pad}{kind} {}\n{pad}{{", j.name);
-        let _ = writeln!(
-            s,
-            "{pad}\tOFFSET {:.6} {:.6} {:.6}",
-            offset.x, offset.y, offset.z
-        );
-        let positions =
-            j.parent.is_none() || spec.six_channels || j.role == Role::Smpl(Joint::Pelvis);
-        if positions {
-            let _ = writeln!(s, "{pad}\tCHANNELS 6 Xposition Yposition Zposition {axes}");
-        } else {
-            let _ = writeln!(s, "{pad}\tCHANNELS 3 {axes}");
-        }
-        let kids = children(i);
-        if kids.is_empty() {
-            let end = if j.offset.length() > 0.0 {
-                j.offset * 0.5
-            } else {
-                Vec3::X
-            };
-            let _ = writeln!(
-                s,
-                "{pad}\tEnd Site\n{pad}\t{{\n{pad}\t\tOFFSET {:.6} {:.6} {:.6}\n{pad}\t}}",
-                end.x, end.y, end.z
-            );
-        }
-        for k in kids {
-            emit(s, joints, k, depth + 1, spec, axes, hips_offset, children);
-        }
-        let _ = writeln!(s, "{pad}}}");
-    }
-    let kids = |i: usize| children(i).map(|(k, _)| k).collect::<Vec<_>>();
-    emit(&mut s, &joints, 0, 0, spec, axes, hips_offset, &kids);
+    emit(&mut s, &joints, &kids, 0, 0, &style);
     // Values follow the hierarchy's depth-first order.
     let mut order = Vec::with_capacity(joints.len());
     let mut stack = vec![0];
     while let Some(i) = stack.pop() {
         order.push(i);
-        stack.extend(kids(i).into_iter().rev());
+        stack.extend(kids[i].iter().rev());
     }
     let _ = writeln!(
         s,

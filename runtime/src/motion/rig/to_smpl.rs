@@ -265,15 +265,47 @@ impl RigRetarget {
 
         let mut hinges = [None; JOINTS];
         // Knees bend about SMPL's x axis, elbows about its y axis.
-        for (upper, mid, low, axis) in [
-            (Joint::LHip, Joint::LKnee, Joint::LAnkle, Vec3::X),
-            (Joint::RHip, Joint::RKnee, Joint::RAnkle, Vec3::X),
-            (Joint::LShoulder, Joint::LElbow, Joint::LWrist, Vec3::Y),
-            (Joint::RShoulder, Joint::RElbow, Joint::RWrist, Vec3::Y),
+        // Knees bend backward, elbows forward.
+        for (upper, mid, low, axis, bend) in [
+            (
+                Joint::LHip,
+                Joint::LKnee,
+                Joint::LAnkle,
+                Vec3::X,
+                Vec3::NEG_Z,
+            ),
+            (
+                Joint::RHip,
+                Joint::RKnee,
+                Joint::RAnkle,
+                Vec3::X,
+                Vec3::NEG_Z,
+            ),
+            (
+                Joint::LShoulder,
+                Joint::LElbow,
+                Joint::LWrist,
+                Vec3::Y,
+                Vec3::Z,
+            ),
+            (
+                Joint::RShoulder,
+                Joint::RElbow,
+                Joint::RWrist,
+                Vec3::Y,
+                Vec3::Z,
+            ),
         ] {
             if let (Some(c), Some(a)) = (src(mid), src(low)) {
                 let lower = OFFSETS[low.index()].normalize();
-                hinges[upper.index()] = Some((c, a, axis, axis.dot(lower)));
+                hinges[upper.index()] = Some(Hinge {
+                    mid: c,
+                    low: a,
+                    axis,
+                    on_cone: axis.dot(lower),
+                    rest: lower,
+                    bend,
+                });
             }
         }
         let rest = rig.forward(&rig.rest());
@@ -457,24 +489,31 @@ fn with_calib(plan: Plan, calib: Quat) -> Plan {
     }
 }
 
-/// A hip's or a shoulder's hinge: the source joints of the knee (elbow) and ankle (wrist),
-/// the axis the knee (elbow) turns about in SMPL, and the constant that axis makes with the
-/// lower bone's direction whatever the bend, in the upper joint's frame.
-type Hinge = (usize, usize, Vec3, f32);
+/// A hip's or a shoulder's hinge, in the upper joint's SMPL frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Hinge {
+    /// Source joint of the knee (elbow).
+    mid: usize,
+    /// Source joint of the ankle (wrist).
+    low: usize,
+    /// The axis the knee (elbow) turns about.
+    axis: Vec3,
+    /// What that axis makes with the lower bone's direction, whatever the bend.
+    on_cone: f32,
+    /// The lower bone's direction unbent.
+    rest: Vec3,
+    /// Which way bending moves it: back for a knee, forward for an elbow.
+    bend: Vec3,
+}
 
-/// How far the lower bone strays from the cone a hinge about SMPL's axis keeps it on, as
-/// this plan puts it in the upper joint's frame, over the frames where the limb bends over 15°.
-fn hinge_cost(
-    plan: &Plan,
-    (c, a, axis, on_cone): Hinge,
-    sample: &[RigGlobals],
-    g: &[[Quat; JOINTS]],
-    j: Joint,
-) -> f64 {
+/// How far the lower bone strays from the cone a hinge about SMPL's axis keeps it on, or
+/// bends the wrong way, as this plan puts it in the upper joint's frame, over the frames
+/// where the limb bends over 15°.
+fn hinge_cost(plan: &Plan, h: Hinge, sample: &[RigGlobals], g: &[[Quat; JOINTS]], j: Joint) -> f64 {
     let (mut sum, mut n) = (0.0, 0usize);
     for (f, gs) in sample.iter().zip(g) {
-        let upper = f.positions[c] - f.positions[src_of(plan)];
-        let lower = f.positions[a] - f.positions[c];
+        let upper = f.positions[h.mid] - f.positions[src_of(plan)];
+        let lower = f.positions[h.low] - f.positions[h.mid];
         let (Some(u), Some(l)) = (upper.try_normalize(), lower.try_normalize()) else {
             continue;
         };
@@ -482,7 +521,9 @@ fn hinge_cost(
             continue;
         }
         let local = solve(plan, f, gs, j).inverse() * l;
-        sum += f64::from(axis.dot(local) - on_cone).powi(2);
+        // Off the hinge's cone, or bent the wrong way (a roll half a turn off keeps the cone).
+        let wrong_way = (-(local - h.rest).dot(h.bend)).max(0.0);
+        sum += f64::from(h.axis.dot(local) - h.on_cone).powi(2) + f64::from(wrong_way).powi(2);
         n += 1;
     }
     if n < 5 { f64::INFINITY } else { sum / n as f64 }

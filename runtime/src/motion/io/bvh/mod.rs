@@ -5,8 +5,8 @@
 //! [`crate::motion::rig::names`]) or by a `--skeleton-map` file, and its motion is
 //! retargeted onto SMPL by the source's own forward kinematics, whatever its rest pose
 //! ([`crate::motion::rig::to_smpl`]). Channels: any order, three or six a joint; position
-//! channels on a joint other than the root are read as its translation where they hold
-//! about its offset, and added to the offset where they hold about zero. Units are found
+//! channels on a joint other than the root are read as its translation, or as a displacement
+//! added to its offset where they stay near zero against it and the bones. Units are found
 //! from the legs' length (the root's travel is scaled by it) and the up axis from where the
 //! head is; extra joints (a root above the hips, fingers, twist and end bones) are carried
 //! through the kinematics and otherwise ignored.
@@ -44,6 +44,15 @@ enum Translation {
 }
 
 fn translations(bvh: &BvhText) -> Vec<Translation> {
+    // A typical bone: the median offset length.
+    let mut lengths: Vec<f32> = bvh
+        .joints
+        .iter()
+        .map(|j| j.offset.length())
+        .filter(|l| *l > 0.0)
+        .collect();
+    lengths.sort_by(f32::total_cmp);
+    let bone = lengths.get(lengths.len() / 2).copied().unwrap_or(1.0);
     let mut at = 0;
     let frames = bvh.bad.len();
     bvh.joints
@@ -70,11 +79,13 @@ fn translations(bvh: &BvhText) -> Vec<Translation> {
                     set_axis(&mut v, *axis, m);
                 }
             }
+            // Exporters write the translation itself (Maya, MotionBuilder, Blender); only
+            // channels that stay near zero against a real offset are a displacement.
             let offset_on_axes = position_axes(&j.channels, j.offset);
-            if (v - offset_on_axes).length() < v.length() {
-                Translation::Absolute
-            } else {
+            if v.length() < 0.5 * offset_on_axes.length() && v.length() < 0.2 * bone {
                 Translation::Added
+            } else {
+                Translation::Absolute
             }
         })
         .collect()

@@ -78,17 +78,12 @@ fn real_files_of_five_families_are_recognised() {
             out.contains("rest pose:   T-pose") || out.contains("arms lowered"),
             "{file}: {out}"
         );
-        // The retargeted dance is upright, z-up: the head well above the ankles (the MakeHuman
-        // pose sits on a bench).
+        // The retargeted dance is upright, z-up: the head well above the pelvis (the MakeHuman
+        // pose sits on a bench, so its feet are not below it).
         let m = load(&path, &LoadOptions::default()).unwrap();
         for p in &m.poses {
             let j = pamd::motion::fk::joint_positions(p);
-            assert!(
-                j[15].z - j[7].z.max(j[8].z) > 1.0,
-                "{file}: head {:?} ankles {:?}",
-                j[15],
-                j[7]
-            );
+            assert!(j[15].z - j[0].z > 0.4, "{file}: head {:?} pelvis {:?}", j[15], j[0]);
         }
     }
 }

@@ -78,13 +78,19 @@ fn real_files_of_five_families_are_recognised() {
             out.contains("rest pose:   T-pose") || out.contains("arms lowered"),
             "{file}: {out}"
         );
-        // The retargeted dance is upright, z-up: the head well above the pelvis (the MakeHuman
-        // pose sits on a bench, so its feet are not below it).
+        // The retargeted dance is upright, z-up: the head well above the pelvis in the median
+        // frame (the MakeHuman pose sits on a bench, the Motion Analysis take ends in a bow).
         let m = load(&path, &LoadOptions::default()).unwrap();
-        for p in &m.poses {
-            let j = pamd::motion::fk::joint_positions(p);
-            assert!(j[15].z - j[0].z > 0.4, "{file}: head {:?} pelvis {:?}", j[15], j[0]);
-        }
+        let mut rise: Vec<f32> = m
+            .poses
+            .iter()
+            .map(|p| {
+                let j = pamd::motion::fk::joint_positions(p);
+                j[15].z - j[0].z
+            })
+            .collect();
+        rise.sort_by(f32::total_cmp);
+        assert!(rise[rise.len() / 2] > 0.45, "{file}: head over pelvis {rise:?}");
     }
 }
 

@@ -90,7 +90,10 @@ fn real_files_of_five_families_are_recognised() {
             })
             .collect();
         rise.sort_by(f32::total_cmp);
-        assert!(rise[rise.len() / 2] > 0.45, "{file}: head over pelvis {rise:?}");
+        assert!(
+            rise[rise.len() / 2] > 0.45,
+            "{file}: head over pelvis {rise:?}"
+        );
     }
 }
 

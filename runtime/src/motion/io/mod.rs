@@ -25,8 +25,10 @@ use std::path::Path;
 
 pub use error::MotionError;
 
-use crate::motion::pose::Motion;
-use crate::motion::rig::{SkeletonMap, UpAxis};
+use crate::motion::pose::{Metadata, Motion, SourceSkeleton};
+use crate::motion::rig::names::family;
+use crate::motion::rig::{RigRetarget, SkeletonMap, SmplMapping, SourceMotion, UpAxis};
+use crate::motion::skeleton::Joint;
 
 /// How to read a motion file.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -141,4 +143,83 @@ pub fn save_as(path: &Path, motion: &Motion, format: SaveFormat) -> Result<(), M
         SaveFormat::SmplNpz => smpl_npz::write(path, motion),
         SaveFormat::Bvh => bvh::write(path, motion),
     }
+}
+
+/// The units the legs' length suggests.
+fn units(leg: f32) -> &'static str {
+    match leg {
+        l if (0.25..2.5).contains(&l) => "metres",
+        l if (25.0..250.0).contains(&l) => "centimetres",
+        l if (250.0..2500.0).contains(&l) => "millimetres",
+        _ => "unknown (scaled by the legs)",
+    }
+}
+
+/// Map a source skeleton (BVH, glTF) onto SMPL and retarget its frames.
+fn retarget_source(
+    source: &SourceMotion,
+    path: &Path,
+    format: &str,
+    options: &LoadOptions,
+) -> Result<Motion, MotionError> {
+    let rig = &source.rig;
+    let mapping =
+        SmplMapping::find(rig, options.skeleton_map.as_ref()).map_err(|e| match e.map_file {
+            Some(map) => MotionError::SkeletonMap {
+                path: map,
+                line: e.line,
+                reason: e.reason,
+            },
+            None if format == "bvh" => MotionError::Bvh {
+                path: path.into(),
+                line: e.line,
+                reason: e.reason,
+            },
+            None => MotionError::UnknownFormat {
+                path: path.into(),
+                reason: e.reason,
+            },
+        })?;
+    let retarget = RigRetarget::new(rig, &mapping, &source.frames, options.up);
+    let poses = source
+        .frames
+        .iter()
+        .map(|f| retarget.pose(&rig.forward(f)))
+        .collect();
+    let names: Vec<String> = rig.joints.iter().map(|j| j.name.clone()).collect();
+    let source_skeleton = SourceSkeleton {
+        family: family(&names).into(),
+        joints: rig.joints.len(),
+        up: match retarget.up {
+            UpAxis::Y => "y",
+            UpAxis::Z => "z",
+        }
+        .into(),
+        rest: retarget.rest.describe().into(),
+        units: units(retarget.source_leg).into(),
+        leg_length: retarget.source_leg,
+        mapping: Joint::ALL
+            .iter()
+            .filter_map(|j| {
+                mapping.source[j.index()].map(|s| (j.name().to_string(), names[s].clone()))
+            })
+            .collect(),
+        unmapped: mapping
+            .unmapped(rig)
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+    };
+    Ok(Motion {
+        fps: source.fps,
+        poses,
+        contacts: None,
+        meta: Metadata {
+            source_file: Some(path.display().to_string()),
+            source_format: Some(format.into()),
+            trimmed: source.trimmed.clone(),
+            source_skeleton: Some(source_skeleton),
+            ..Metadata::default()
+        },
+    })
 }

@@ -12,5 +12,5 @@ pub mod to_smpl;
 
 pub use map_file::SkeletonMap;
 pub use mapping::{MappingError, SmplMapping};
-pub use skeleton::{Rig, RigGlobals, RigJoint, RigPose};
+pub use skeleton::{Rig, RigGlobals, RigJoint, RigPose, SourceMotion};
 pub use to_smpl::{RestPose, RigRetarget, UpAxis};

@@ -14,6 +14,8 @@ pub struct RigJoint {
     pub parent: Option<usize>,
     /// Rest offset from the parent in the parent's frame, in the file's units.
     pub offset: Vec3,
+    /// Rest rotation relative to the parent (identity in BVH; a glTF node's own rotation).
+    pub rest_rotation: Quat,
 }
 
 /// A source skeleton: a tree of joints, parents first.
@@ -33,6 +35,19 @@ pub struct RigPose {
     pub translations: Vec<Vec3>,
 }
 
+/// A source file's own skeleton and frames, before retargeting onto SMPL.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SourceMotion {
+    /// The skeleton.
+    pub rig: Rig,
+    /// The frame rate of `frames`.
+    pub fps: crate::motion::Fps,
+    /// One pose a frame.
+    pub frames: Vec<RigPose>,
+    /// Frames cut because they were not finite.
+    pub trimmed: Option<crate::motion::Trimmed>,
+}
+
 /// World positions (file units) and rotations of every joint of one frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RigGlobals {
@@ -43,10 +58,10 @@ pub struct RigGlobals {
 }
 
 impl Rig {
-    /// The rest pose: no rotation, every joint at its offset.
+    /// The rest pose: every joint at its rest rotation and offset.
     pub fn rest(&self) -> RigPose {
         RigPose {
-            locals: vec![Quat::IDENTITY; self.joints.len()],
+            locals: self.joints.iter().map(|j| j.rest_rotation).collect(),
             translations: self.joints.iter().map(|j| j.offset).collect(),
         }
     }

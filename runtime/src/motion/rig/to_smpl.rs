@@ -380,19 +380,25 @@ impl RigRetarget {
                 };
             }
             if let Plan::Bone { src, end, .. } = self.plans[j.index()] {
-                let base = match end {
+                // The SMPL joint's rest global, and the calibration that turns the source
+                // joint's rest rotation into it.
+                let g_ref = match end {
                     Some((e, v)) => {
                         arc(parent_ref * v, rest.positions[e] - rest.positions[src]) * parent_ref
                     }
                     None => parent_ref,
                 };
+                let to_source = rest.rotations[src].inverse();
+                let base = to_source * g_ref;
                 let plan = with_calib(self.plans[j.index()], base);
                 self.plans[j.index()] = plan;
                 if let (false, Some((e, _))) = (sample.is_empty(), end) {
                     let axis = (rest.positions[e] - rest.positions[src])
                         .try_normalize()
                         .unwrap_or(Vec3::X);
-                    let roll = |phi: f32| with_calib(plan, Quat::from_axis_angle(axis, phi) * base);
+                    let roll = |phi: f32| {
+                        with_calib(plan, to_source * Quat::from_axis_angle(axis, phi) * g_ref)
+                    };
                     let phi = self.hinges[j.index()]
                         .and_then(|h| fit_angle(&|phi| hinge_cost(&roll(phi), h, sample, &g, j)))
                         .or_else(|| fit_angle(&|phi| least_rotation(&roll(phi), sample, &g, j)));

@@ -25,11 +25,9 @@ pub use write::{to_string, write};
 use super::LoadOptions;
 use super::assemble;
 use super::error::MotionError;
-use crate::motion::pose::{Metadata, Motion, SourceSkeleton};
-use crate::motion::rig::names::family;
-use crate::motion::rig::{Rig, RigJoint, RigPose, RigRetarget, SmplMapping};
+use crate::motion::pose::Motion;
+use crate::motion::rig::{Rig, RigJoint, RigPose, SourceMotion};
 use crate::motion::rotation::Axis;
-use crate::motion::skeleton::Joint;
 use text::{BvhText, Channel};
 
 /// How a non-root joint's position channels are read.
@@ -150,18 +148,12 @@ fn frame_pose(bvh: &BvhText, how: &[Translation], f: usize) -> RigPose {
     }
 }
 
-/// The units the legs' length suggests.
-fn units(leg: f32) -> &'static str {
-    match leg {
-        l if (0.25..2.5).contains(&l) => "metres",
-        l if (25.0..250.0).contains(&l) => "centimetres",
-        l if (250.0..2500.0).contains(&l) => "millimetres",
-        _ => "unknown (scaled by the legs)",
-    }
-}
-
-/// Parse BVH text into a z-up SMPL motion.
-pub fn parse(text: &str, path: &Path, options: &LoadOptions) -> Result<Motion, MotionError> {
+/// A BVH file's own skeleton and frames, before retargeting.
+pub fn parse_source(
+    text: &str,
+    path: &Path,
+    options: &LoadOptions,
+) -> Result<SourceMotion, MotionError> {
     let bvh = text::parse_text(text, path)?;
     let rig = Rig {
         joints: bvh
@@ -172,67 +164,25 @@ pub fn parse(text: &str, path: &Path, options: &LoadOptions) -> Result<Motion, M
                 line: j.line,
                 parent: j.parent,
                 offset: j.offset,
+                rest_rotation: Quat::IDENTITY,
             })
             .collect(),
     };
-    let mapping =
-        SmplMapping::find(&rig, options.skeleton_map.as_ref()).map_err(|e| match e.map_file {
-            Some(map) => MotionError::SkeletonMap {
-                path: map,
-                line: e.line,
-                reason: e.reason,
-            },
-            None => MotionError::Bvh {
-                path: path.into(),
-                line: e.line,
-                reason: e.reason,
-            },
-        })?;
     let (range, trimmed) = assemble::finite_range(path, &bvh.bad, options)?;
     let how = translations(&bvh);
-    let frames: Vec<RigPose> = range.clone().map(|f| frame_pose(&bvh, &how, f)).collect();
-    let retarget = RigRetarget::new(&rig, &mapping, &frames, options.up);
-    let poses = frames
-        .iter()
-        .map(|f| retarget.pose(&rig.forward(f)))
-        .collect();
-    let leg = retarget.source_leg;
-    let names: Vec<String> = rig.joints.iter().map(|j| j.name.clone()).collect();
-    let source_skeleton = SourceSkeleton {
-        family: family(&names).into(),
-        joints: rig.joints.len(),
-        up: match retarget.up {
-            crate::motion::rig::UpAxis::Y => "y",
-            crate::motion::rig::UpAxis::Z => "z",
-        }
-        .into(),
-        rest: retarget.rest.describe().into(),
-        units: units(leg).into(),
-        leg_length: leg,
-        mapping: Joint::ALL
-            .iter()
-            .filter_map(|j| {
-                mapping.source[j.index()].map(|s| (j.name().to_string(), names[s].clone()))
-            })
-            .collect(),
-        unmapped: mapping
-            .unmapped(&rig)
-            .iter()
-            .map(|s| s.to_string())
-            .collect(),
-    };
-    Ok(Motion {
+    let frames = range.map(|f| frame_pose(&bvh, &how, f)).collect();
+    Ok(SourceMotion {
+        rig,
         fps: bvh.fps,
-        poses,
-        contacts: None,
-        meta: Metadata {
-            source_file: Some(path.display().to_string()),
-            source_format: Some("bvh".into()),
-            trimmed,
-            source_skeleton: Some(source_skeleton),
-            ..Metadata::default()
-        },
+        frames,
+        trimmed,
     })
+}
+
+/// Parse BVH text into a z-up SMPL motion.
+pub fn parse(text: &str, path: &Path, options: &LoadOptions) -> Result<Motion, MotionError> {
+    let source = parse_source(text, path, options)?;
+    super::retarget_source(&source, path, "bvh", options)
 }
 
 /// Read a BVH file.
@@ -247,7 +197,7 @@ pub fn read(path: &Path, options: &LoadOptions) -> Result<Motion, MotionError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::motion::{Fps, Pose};
+    use crate::motion::{Fps, Metadata, Pose};
     use proptest::prelude::*;
 
     fn small() -> String {

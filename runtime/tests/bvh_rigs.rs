@@ -1,6 +1,7 @@
-//! BVH files of other rigs: real captures of five naming families read, played on the three
-//! shipped robots and rendered; SMPL dances re-rigged onto synthetic skeletons of six
-//! families and read back against the known answer; bad skeletons refused by joint and line.
+//! BVH and glTF files of other rigs: real captures of five BVH naming families and a glTF
+//! character read, played on the three shipped robots and rendered; SMPL dances re-rigged
+//! onto synthetic skeletons of six families, written as BVH and glTF and read back against
+//! the known answer; bad skeletons refused by joint and line.
 
 #![allow(clippy::unwrap_used)] // a test: a failed step should fail loudly
 
@@ -9,10 +10,10 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use pamd::motion::io::{LoadOptions, MotionError, bvh, load};
+use pamd::motion::io::{LoadOptions, MotionError, bvh, gltf, load};
 use pamd::motion::resample::to_fps;
 use pamd::motion::rig::SkeletonMap;
-use pamd::motion::rig::rerig::{RestStyle, carried, compare, known_answer_rigs, to_bvh};
+use pamd::motion::rig::rerig::{RestStyle, carried, compare, known_answer_rigs, to_bvh, to_gltf};
 use pamd::motion::{Fps, Motion};
 
 const PAMD: &str = env!("CARGO_BIN_EXE_pamd");
@@ -97,6 +98,65 @@ fn real_files_of_five_families_are_recognised() {
     }
 }
 
+fn gltf_fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../tests/fixtures/motion/gltf")
+        .join(name)
+}
+
+/// Cesium Man (Khronos' glTF sample, CC-BY 4.0): an embedded-buffer glTF whose joint names
+/// no family uses, read through its skeleton map; without the map, the error says so.
+#[test]
+fn a_real_gltf_character_reads_through_its_map_plays_and_renders() {
+    let file = gltf_fixture("cesium_man.gltf");
+    let map = gltf_fixture("cesium_man.map.toml");
+    let (f, m) = (file.to_str().unwrap(), map.to_str().unwrap());
+    let (ok, out) = pamd(&["motion", "info", f]);
+    assert!(
+        !ok && out.contains("has no hips") && out.contains("--skeleton-map"),
+        "{out}"
+    );
+    let (ok, out) = pamd(&["motion", "info", f, "--skeleton-map", m]);
+    assert!(ok, "{out}");
+    assert!(
+        out.contains("format:      gltf") && out.contains("l_knee      <- leg_joint_L_2"),
+        "{out}"
+    );
+    assert!(
+        out.contains("units:       metres") && out.contains("up axis:     y"),
+        "{out}"
+    );
+    for robot in ["op3", "sts3215_humanoid", "poppy_humanoid"] {
+        let (ok, out) = pamd(&[
+            "play",
+            f,
+            "--skeleton-map",
+            m,
+            "--robot",
+            robot,
+            "--sim",
+            "--fast",
+        ]);
+        assert!(ok, "Cesium Man on {robot}: {out}");
+    }
+    let html = scratch("cesium_man.html");
+    let (ok, out) = pamd(&[
+        "render",
+        f,
+        "--skeleton-map",
+        m,
+        "-o",
+        html.to_str().unwrap(),
+        "--force",
+    ]);
+    assert!(ok, "{out}");
+    let (ok, out) = pamd(&["motion", "info", f, "--skeleton-map", m, "--animation", "3"]);
+    assert!(
+        !ok && out.contains("no animation 3 (the file has 1)"),
+        "{out}"
+    );
+}
+
 #[test]
 fn real_files_play_on_every_shipped_robot_and_render() {
     for (file, _, _) in REAL {
@@ -167,11 +227,23 @@ fn smpl_dances_re_rigged_read_back_to_the_known_answer() {
             let text = to_bvh(m, &spec);
             let read = bvh::parse(&text, Path::new("rig.bvh"), &LoadOptions::default())
                 .unwrap_or_else(|e| panic!("{name} on {rig}: {e}"));
-            let e = compare(m, &read, &carried(spec.family));
-            eprintln!("{name} on {rig}: {e:?}");
-            assert!(e.position_mean_m < 0.01, "{name} on {rig}: {e:?}");
-            if spec.rest != RestStyle::BonesAlongX {
-                assert!(e.rotation_mean_deg < 2.0, "{name} on {rig}: {e:?}");
+            let doc = to_gltf(m, &spec);
+            let read_gltf = gltf::parse(
+                doc.as_bytes(),
+                Path::new("rig.gltf"),
+                &LoadOptions::default(),
+            )
+            .unwrap_or_else(|e| panic!("{name} on {rig} as glTF: {e}"));
+            for (what, read) in [("BVH", read), ("glTF", read_gltf)] {
+                let e = compare(m, &read, &carried(spec.family));
+                eprintln!("{name} on {rig} as {what}: {e:?}");
+                assert!(e.position_mean_m < 0.01, "{name} on {rig} as {what}: {e:?}");
+                if spec.rest != RestStyle::BonesAlongX {
+                    assert!(
+                        e.rotation_mean_deg < 2.0,
+                        "{name} on {rig} as {what}: {e:?}"
+                    );
+                }
             }
         }
     }

@@ -149,7 +149,8 @@ fn dance_stays_up(name: &str) {
 }
 
 /// Real BVH captures of other rigs (CMU, MakeHuman MHX, Poser, Motion Analysis names; see
-/// tests/fixtures/motion/bvh/SOURCES.md), retargeted and played: the OP3 stays up.
+/// tests/fixtures/motion/bvh/SOURCES.md) and a glTF character, retargeted and played: the
+/// OP3 stays up.
 #[test]
 fn bvh_captures_of_other_rigs_stay_up() {
     let test = "physics_op3 bvh_captures_of_other_rigs_stay_up";

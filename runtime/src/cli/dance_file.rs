@@ -23,15 +23,18 @@ pub struct DanceFileArgs {
     /// Keep the longest finite stretch of a file with NaN frames instead of refusing it.
     #[arg(long)]
     pub trim_non_finite: bool,
-    /// For a BVH whose joint names pamd does not recognise: a TOML file saying which of its
+    /// For a BVH or glTF whose joint names pamd does not recognise: a TOML file saying which of its
     /// joints plays which SMPL joint, one `l_knee = "Knee_L"` line a joint (the SMPL names
     /// are pelvis, l_hip, l_knee, l_ankle, l_foot, spine1-3, neck, head, l_collar,
     /// l_shoulder, l_elbow, l_wrist, l_hand and their r_ twins).
     #[arg(long, value_name = "FILE")]
     pub skeleton_map: Option<PathBuf>,
-    /// For a BVH: its world's up axis (default: found from where the head is).
+    /// For a BVH or glTF: its world's up axis (default: found from where the head is).
     #[arg(long, value_enum)]
     pub up: Option<Up>,
+    /// For a glTF or GLB file with several animations: which to read, counting from 0.
+    #[arg(long, value_name = "N")]
+    pub animation: Option<usize>,
 }
 
 impl DanceFileArgs {
@@ -51,6 +54,7 @@ impl DanceFileArgs {
                 Up::Y => UpAxis::Y,
                 Up::Z => UpAxis::Z,
             }),
+            animation: self.animation,
         })
     }
 }

@@ -98,6 +98,14 @@ pub enum MotionError {
         /// What is wrong.
         reason: String,
     },
+    /// A glTF or GLB file that does not parse or holds no skinned animation.
+    #[error("{}: {reason}", path.display())]
+    Gltf {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
     /// A `--skeleton-map` file that cannot be used with this skeleton.
     #[error("{}: line {line}: {reason}", path.display())]
     SkeletonMap {

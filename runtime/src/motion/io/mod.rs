@@ -9,12 +9,14 @@
 //! | `.npz` | `poses` | [`smpl_npz`] AMASS (z-up) |
 //! | `.npz` | `smpl_poses` | [`smpl_npz`] dance-with-melody (y-up) |
 //! | `.bvh` | | [`bvh`] (any humanoid skeleton, y-up or z-up) |
+//! | `.gltf`, `.glb` | a skin and an animation | [`gltf`] (any humanoid skeleton) |
 
 pub mod aist;
 mod assemble;
 pub mod bvh;
 pub mod edge;
 pub mod error;
+pub mod gltf;
 mod limits;
 pub mod npz;
 pub mod pamd_file;
@@ -38,8 +40,11 @@ pub struct LoadOptions {
     pub trim_non_finite: bool,
     /// For BVH: which joint is which, where the names do not say.
     pub skeleton_map: Option<SkeletonMap>,
-    /// For BVH: the file's up axis, where finding it from the head's height is not wanted.
+    /// For BVH and glTF: the file's up axis, where finding it from the head's height is not
+    /// wanted.
     pub up: Option<UpAxis>,
+    /// For glTF: which animation to read (default the first).
+    pub animation: Option<usize>,
 }
 
 fn extension(path: &Path) -> String {
@@ -99,9 +104,18 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Motion, MotionError> {
             }
         }
         "bvh" => bvh::read(path, options),
+        "gltf" | "glb" => gltf::read(path, options),
+        "fbx" => Err(MotionError::UnknownFormat {
+            path: path.into(),
+            reason: "FBX is not read (no maintained Rust FBX reader); export the animation from \
+                     Blender as glTF (.glb) or BVH"
+                .into(),
+        }),
         other => Err(MotionError::UnknownFormat {
             path: path.into(),
-            reason: format!("unknown extension '{other}' (expected .pkl, .npz or .bvh)"),
+            reason: format!(
+                "unknown extension '{other}' (expected .pkl, .npz, .bvh, .gltf or .glb)"
+            ),
         }),
     }
 }

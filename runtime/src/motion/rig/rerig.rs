@@ -10,7 +10,7 @@ use glam::{EulerRot, Quat, Vec3};
 
 use super::to_smpl::UpAxis;
 use crate::motion::fk::forward;
-use crate::motion::pose::{Motion, Pose};
+use crate::motion::pose::Motion;
 use crate::motion::skeleton::{JOINTS, Joint, OFFSETS, Y_UP_TO_Z_UP};
 
 /// A rig family's joint names, SMPL order; `None` where the family has no such joint.
@@ -452,42 +452,19 @@ pub fn to_bvh(motion: &Motion, spec: &RigSpec) -> String {
         1.0 / motion.fps.get()
     );
 
-    for (f, pose) in motion.poses.iter().enumerate() {
-        let t = f as f32 / motion.fps.get() as f32;
-        let g = forward(&Pose {
-            root: pose.root,
-            rotations: pose.rotations,
-        });
-        // Rig globals in the rig's world.
-        let rig_global = |j: Joint| world * g.rotations[j.index()] * b[j.index()].inverse();
-        let mut globals = vec![Quat::IDENTITY; joints.len()];
+    for frame in rig_frames(motion, spec, &joints, &b, world) {
         let mut line = String::new();
         for &i in &order {
             let j = &joints[i];
-            let parent_g = j.parent.map_or(Quat::IDENTITY, |p| globals[p]);
-            let global = match j.role {
-                Role::Root => Quat::IDENTITY,
-                Role::Smpl(s) => rig_global(s),
-                Role::HipJoint => parent_g,
-                Role::Twist(of) => {
-                    let axis = j.offset.try_normalize().unwrap_or(Vec3::X);
-                    let angle = 40f32.to_radians()
-                        * (std::f32::consts::TAU * t / 3.0 + of.index() as f32).sin();
-                    parent_g * Quat::from_axis_angle(axis, angle)
-                }
-            };
-            globals[i] = global;
-            let local = (parent_g.inverse() * global).normalize();
             let position = match j.role {
-                Role::Smpl(Joint::Pelvis) => Some(world * pose.root * u),
-                Role::Root => Some(Vec3::ZERO),
+                Role::Smpl(Joint::Pelvis) | Role::Root => Some(frame[i].1),
                 _ if spec.six_channels => Some(j.offset),
                 _ => None,
             };
             if let Some(p) = position {
                 let _ = write!(line, "{:.6} {:.6} {:.6} ", p.x, p.y, p.z);
             }
-            let (a, b2, c) = local.to_euler(spec.order);
+            let (a, b2, c) = frame[i].0.to_euler(spec.order);
             let _ = write!(
                 line,
                 "{:.6} {:.6} {:.6} ",
@@ -500,6 +477,149 @@ pub fn to_bvh(motion: &Motion, spec: &RigSpec) -> String {
         s.push('\n');
     }
     s
+}
+
+/// Each frame's local rotation and translation (rig units) of every rig joint, in `joints`
+/// order, in a rig world `world` away from the motion's z-up world.
+fn rig_frames(
+    motion: &Motion,
+    spec: &RigSpec,
+    joints: &[OutJoint],
+    b: &[Quat; JOINTS],
+    world: Quat,
+) -> Vec<Vec<(Quat, Vec3)>> {
+    let u = spec.units_per_metre;
+    motion
+        .poses
+        .iter()
+        .enumerate()
+        .map(|(f, pose)| {
+            let t = f as f32 / motion.fps.get() as f32;
+            let g = forward(pose);
+            let rig_global = |j: Joint| world * g.rotations[j.index()] * b[j.index()].inverse();
+            let mut globals = vec![Quat::IDENTITY; joints.len()];
+            let mut out = Vec::with_capacity(joints.len());
+            // Parents precede children in `joints`.
+            for (i, j) in joints.iter().enumerate() {
+                let parent_g = j.parent.map_or(Quat::IDENTITY, |p| globals[p]);
+                let global = match j.role {
+                    Role::Root => Quat::IDENTITY,
+                    Role::Smpl(s) => rig_global(s),
+                    Role::HipJoint => parent_g,
+                    Role::Twist(of) => {
+                        let axis = j.offset.try_normalize().unwrap_or(Vec3::X);
+                        let angle = 40f32.to_radians()
+                            * (std::f32::consts::TAU * t / 3.0 + of.index() as f32).sin();
+                        parent_g * Quat::from_axis_angle(axis, angle)
+                    }
+                };
+                globals[i] = global;
+                let translation = match j.role {
+                    Role::Smpl(Joint::Pelvis) => world * pose.root * u,
+                    Role::Root => Vec3::ZERO,
+                    _ => j.offset,
+                };
+                out.push(((parent_g.inverse() * global).normalize(), translation));
+            }
+            out
+        })
+        .collect()
+}
+
+/// The motion as a glTF 2.0 document (JSON, its buffer a base64 data URI) on the rig: the
+/// joints as nodes of one skin under an `Armature` node that scales rig units to metres
+/// (and, for a z-up rig, a `Z_UP` node that turns it into glTF's y-up world), one animation
+/// with a linear rotation channel a joint and the hips' translation.
+pub fn to_gltf(motion: &Motion, spec: &RigSpec) -> String {
+    use base64::Engine as _;
+    let b = rest_frames(spec.rest, &spec.family.names());
+    let joints = layout(spec, &b);
+    let world = match spec.up {
+        UpAxis::Y => Y_UP_TO_Z_UP.inverse(),
+        UpAxis::Z => Quat::IDENTITY,
+    };
+    let frames = rig_frames(motion, spec, &joints, &b, world);
+    let n = motion.len();
+    let mut bytes: Vec<u8> = Vec::new();
+    let mut views = Vec::new();
+    let mut accessors = Vec::new();
+    let mut push = |values: &[f32], kind: &str, count: usize, bytes: &mut Vec<u8>| {
+        let offset = bytes.len();
+        for v in values {
+            bytes.extend_from_slice(&v.to_le_bytes());
+        }
+        views.push(
+            serde_json::json!({"buffer": 0, "byteOffset": offset, "byteLength": values.len() * 4}),
+        );
+        let mut acc = serde_json::json!({"bufferView": views.len() - 1, "componentType": 5126, "count": count, "type": kind});
+        if kind == "SCALAR" {
+            let (lo, hi) = values
+                .iter()
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), v| {
+                    (a.min(*v), b.max(*v))
+                });
+            acc["min"] = serde_json::json!([lo]);
+            acc["max"] = serde_json::json!([hi]);
+        }
+        accessors.push(acc);
+        accessors.len() - 1
+    };
+    let times: Vec<f32> = (0..n).map(|f| f as f32 / motion.fps.get() as f32).collect();
+    let time_acc = push(&times, "SCALAR", n, &mut bytes);
+    let top = usize::from(spec.up == UpAxis::Z) + 1;
+    let mut samplers = Vec::new();
+    let mut channels = Vec::new();
+    for (i, j) in joints.iter().enumerate() {
+        let rot: Vec<f32> = frames.iter().flat_map(|f| f[i].0.to_array()).collect();
+        let acc = push(&rot, "VEC4", n, &mut bytes);
+        samplers
+            .push(serde_json::json!({"input": time_acc, "output": acc, "interpolation": "LINEAR"}));
+        channels.push(serde_json::json!({"sampler": samplers.len() - 1, "target": {"node": top + i, "path": "rotation"}}));
+        if matches!(j.role, Role::Smpl(Joint::Pelvis)) {
+            let tr: Vec<f32> = frames.iter().flat_map(|f| f[i].1.to_array()).collect();
+            let acc = push(&tr, "VEC3", n, &mut bytes);
+            samplers.push(
+                serde_json::json!({"input": time_acc, "output": acc, "interpolation": "LINEAR"}),
+            );
+            channels.push(serde_json::json!({"sampler": samplers.len() - 1, "target": {"node": top + i, "path": "translation"}}));
+        }
+    }
+    let mut nodes = Vec::new();
+    if spec.up == UpAxis::Z {
+        let r = Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2).to_array();
+        nodes.push(serde_json::json!({"name": "Z_UP", "rotation": r, "children": [1]}));
+    }
+    let s = 1.0 / spec.units_per_metre;
+    nodes.push(serde_json::json!({"name": "Armature", "scale": [s, s, s], "children": [top]}));
+    for (i, j) in joints.iter().enumerate() {
+        let children: Vec<usize> = (0..joints.len())
+            .filter(|&k| joints[k].parent == Some(i))
+            .map(|k| top + k)
+            .collect();
+        let t = frames.first().map_or(j.offset, |f| f[i].1);
+        let mut node = serde_json::json!({"name": j.name, "translation": t.to_array()});
+        if !children.is_empty() {
+            node["children"] = serde_json::json!(children);
+        }
+        nodes.push(node);
+    }
+    let skin_joints: Vec<usize> = (0..joints.len()).map(|i| top + i).collect();
+    let uri = format!(
+        "data:application/octet-stream;base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(&bytes)
+    );
+    serde_json::json!({
+        "asset": {"version": "2.0", "generator": "pamd rerig"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": nodes,
+        "skins": [{"joints": skin_joints}],
+        "animations": [{"samplers": samplers, "channels": channels}],
+        "buffers": [{"byteLength": bytes.len(), "uri": uri}],
+        "bufferViews": views,
+        "accessors": accessors,
+    })
+    .to_string()
 }
 
 /// How far a motion read back is from the original: SMPL local rotations (the joints the
@@ -640,7 +760,7 @@ pub fn known_answer_rigs() -> Vec<(&'static str, RigSpec)> {
 mod tests {
     use super::*;
     use crate::motion::io::{LoadOptions, bvh};
-    use crate::motion::{Fps, Metadata};
+    use crate::motion::{Fps, Metadata, Pose};
     use std::path::Path;
 
     /// A made-up dance: every joint swinging on its own slow sine, the body walking.
@@ -692,6 +812,19 @@ mod tests {
                 .unwrap_or_else(|e| panic!("{name}: {e}"));
             let e = compare(&m, &read, &carried(spec.family));
             let standing = spec.rest != RestStyle::BonesAlongX;
+            let doc = to_gltf(&m, &spec);
+            let read = crate::motion::io::gltf::parse(
+                doc.as_bytes(),
+                Path::new("rig.gltf"),
+                &LoadOptions::default(),
+            )
+            .unwrap_or_else(|e| panic!("{name} as glTF: {e}"));
+            let g = compare(&m, &read, &carried(spec.family));
+            eprintln!("{name} as glTF: {g:?}");
+            assert!(g.position_mean_m < 0.01, "{name} as glTF: {g:?}");
+            if standing {
+                assert!(g.rotation_mean_deg < 1.0, "{name} as glTF: {g:?}");
+            }
             eprintln!("{name}: {e:?}");
             assert!(e.position_mean_m < 0.01, "{name}: {e:?}");
             if standing {

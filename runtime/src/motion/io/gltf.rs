@@ -1,0 +1,371 @@
+//! glTF 2.0 (`.gltf`, `.glb`) skinned animations, the usual export of Mixamo characters
+//! through Blender and of web animation tools, read as a source skeleton and retargeted
+//! like a BVH ([`crate::motion::rig`]).
+//!
+//! The skeleton is the first skin's joints and the nodes above them (an `Armature` or a
+//! `Z_UP` node's fixed transform is part of the kinematics); its rest pose is each node's
+//! own translation and rotation. The first animation (or `--animation N`) is sampled at its
+//! key rate (30 fps where keys are uneven): linear keys interpolate (rotations by slerp),
+//! step keys hold, cubic-spline keys follow their tangents. Uniform node scales (a
+//! centimetre armature) scale what is below them; animated scale is not read. Buffers come
+//! from the GLB's binary chunk, `data:` URIs or `.bin` files beside the document.
+
+use std::path::{Path, PathBuf};
+
+use base64::Engine as _;
+use glam::{Quat, Vec3};
+use gltf::animation::util::ReadOutputs;
+use gltf::animation::{Interpolation, Property};
+
+use super::LoadOptions;
+use super::error::MotionError;
+use crate::motion::pose::{Fps, Motion};
+use crate::motion::rig::{Rig, RigJoint, RigPose, SourceMotion};
+
+fn err(path: &Path, reason: impl Into<String>) -> MotionError {
+    MotionError::Gltf {
+        path: path.into(),
+        reason: reason.into(),
+    }
+}
+
+/// The document's buffers, resolved.
+fn buffers(
+    doc: &gltf::Document,
+    blob: Option<&[u8]>,
+    path: &Path,
+) -> Result<Vec<Vec<u8>>, MotionError> {
+    doc.buffers()
+        .map(|b| {
+            let data = match b.source() {
+                gltf::buffer::Source::Bin => blob
+                    .ok_or_else(|| {
+                        err(
+                            path,
+                            format!(
+                                "buffer {} is the GLB binary chunk, which is missing",
+                                b.index()
+                            ),
+                        )
+                    })?
+                    .to_vec(),
+                gltf::buffer::Source::Uri(uri) => {
+                    if let Some(rest) = uri.strip_prefix("data:") {
+                        let (_, data) = rest.split_once(";base64,").ok_or_else(|| {
+                            err(
+                                path,
+                                format!("buffer {}: a data URI that is not base64", b.index()),
+                            )
+                        })?;
+                        base64::engine::general_purpose::STANDARD
+                            .decode(data)
+                            .map_err(|e| err(path, format!("buffer {}: {e}", b.index())))?
+                    } else {
+                        let file: PathBuf = path.parent().unwrap_or(Path::new(".")).join(uri);
+                        std::fs::read(&file).map_err(|e| {
+                            err(
+                                path,
+                                format!("buffer {} '{}': {e}", b.index(), file.display()),
+                            )
+                        })?
+                    }
+                }
+            };
+            if data.len() < b.length() {
+                return Err(err(
+                    path,
+                    format!(
+                        "buffer {} holds {} bytes, {} declared",
+                        b.index(),
+                        data.len(),
+                        b.length()
+                    ),
+                ));
+            }
+            Ok(data)
+        })
+        .collect()
+}
+
+/// One animated property of one node.
+struct Track {
+    times: Vec<f32>,
+    values: Vec<[f32; 4]>,
+    interpolation: Interpolation,
+    rotation: bool,
+}
+
+impl Track {
+    /// The value at time `t`.
+    fn at(&self, t: f32) -> [f32; 4] {
+        let n = self.times.len();
+        let cubic = self.interpolation == Interpolation::CubicSpline;
+        let value = |k: usize| {
+            if cubic {
+                self.values[3 * k + 1]
+            } else {
+                self.values[k]
+            }
+        };
+        if n == 1 || t <= self.times[0] {
+            return value(0);
+        }
+        if t >= self.times[n - 1] {
+            return value(n - 1);
+        }
+        let k = self.times.partition_point(|&x| x <= t) - 1;
+        let (t0, t1) = (self.times[k], self.times[k + 1]);
+        let dt = t1 - t0;
+        let u = if dt > 0.0 { (t - t0) / dt } else { 0.0 };
+        match self.interpolation {
+            Interpolation::Step => value(k),
+            Interpolation::Linear if self.rotation => {
+                let (a, b) = (Quat::from_array(value(k)), Quat::from_array(value(k + 1)));
+                a.slerp(b, u).to_array()
+            }
+            Interpolation::Linear => {
+                let (a, b) = (value(k), value(k + 1));
+                std::array::from_fn(|i| a[i] + u * (b[i] - a[i]))
+            }
+            Interpolation::CubicSpline => {
+                let (p0, m0) = (self.values[3 * k + 1], self.values[3 * k + 2]);
+                let (p1, m1) = (self.values[3 * (k + 1) + 1], self.values[3 * (k + 1)]);
+                let (u2, u3) = (u * u, u * u * u);
+                let h = [
+                    2.0 * u3 - 3.0 * u2 + 1.0,
+                    u3 - 2.0 * u2 + u,
+                    -2.0 * u3 + 3.0 * u2,
+                    u3 - u2,
+                ];
+                let v: [f32; 4] = std::array::from_fn(|i| {
+                    h[0] * p0[i] + h[1] * dt * m0[i] + h[2] * p1[i] + h[3] * dt * m1[i]
+                });
+                if self.rotation {
+                    Quat::from_array(v).normalize().to_array()
+                } else {
+                    v
+                }
+            }
+        }
+    }
+}
+
+/// Read a glTF or GLB file's skeleton and animation.
+pub fn read_source(path: &Path, options: &LoadOptions) -> Result<SourceMotion, MotionError> {
+    let bytes = std::fs::read(path).map_err(|source| MotionError::Io {
+        path: path.into(),
+        source,
+    })?;
+    parse_source(&bytes, path, options)
+}
+
+/// A glTF or GLB document's skeleton and animation; `path` names it in errors and places
+/// its external buffers.
+pub fn parse_source(
+    bytes: &[u8],
+    path: &Path,
+    options: &LoadOptions,
+) -> Result<SourceMotion, MotionError> {
+    let gltf::Gltf {
+        document: doc,
+        blob,
+    } = gltf::Gltf::from_slice(bytes).map_err(|e| err(path, e.to_string()))?;
+    let data = buffers(&doc, blob.as_deref(), path)?;
+    let skin = doc.skins().next().ok_or_else(|| {
+        err(
+            path,
+            "no skin: pamd reads the skeleton of a skinned character",
+        )
+    })?;
+    let nodes: Vec<gltf::Node<'_>> = doc.nodes().collect();
+    let mut parent = vec![None; nodes.len()];
+    for n in &nodes {
+        for c in n.children() {
+            parent[c.index()] = Some(n.index());
+        }
+    }
+    // The skeleton: the skin's joints and every node above them, parents first.
+    let mut wanted = vec![false; nodes.len()];
+    for j in skin.joints() {
+        let mut at = Some(j.index());
+        while let Some(i) = at {
+            if std::mem::replace(&mut wanted[i], true) {
+                break;
+            }
+            at = parent[i];
+        }
+    }
+    let mut order = Vec::new();
+    let mut stack: Vec<usize> = (0..nodes.len())
+        .filter(|&i| wanted[i] && parent[i].is_none())
+        .rev()
+        .collect();
+    while let Some(i) = stack.pop() {
+        order.push(i);
+        stack.extend(
+            nodes[i]
+                .children()
+                .map(|c| c.index())
+                .filter(|&c| wanted[c])
+                .collect::<Vec<_>>()
+                .into_iter()
+                .rev(),
+        );
+    }
+    let mut index = vec![usize::MAX; nodes.len()];
+    for (k, &i) in order.iter().enumerate() {
+        index[i] = k;
+    }
+    // Uniform scale accumulated above each node scales its translation.
+    let mut scale_above = vec![1.0f32; nodes.len()];
+    let mut joints = Vec::with_capacity(order.len());
+    for &i in &order {
+        let (t, r, s) = nodes[i].transform().decomposed();
+        let above = parent[i].map_or(1.0, |p| scale_above[p]);
+        scale_above[i] = above * (s[0] + s[1] + s[2]) / 3.0;
+        joints.push(RigJoint {
+            name: nodes[i]
+                .name()
+                .map_or_else(|| format!("node{i}"), str::to_string),
+            line: i,
+            parent: parent[i].map(|p| index[p]),
+            offset: Vec3::from_array(t) * above,
+            rest_rotation: Quat::from_array(r).normalize(),
+        });
+    }
+    let rig = Rig { joints };
+
+    let animation = match options.animation {
+        Some(k) => doc.animations().nth(k).ok_or_else(|| {
+            err(
+                path,
+                format!(
+                    "no animation {k} (the file has {})",
+                    doc.animations().count()
+                ),
+            )
+        })?,
+        None => doc
+            .animations()
+            .next()
+            .ok_or_else(|| err(path, "no animation"))?,
+    };
+    let mut tracks: Vec<[Option<Track>; 2]> = (0..order.len()).map(|_| [None, None]).collect();
+    for ch in animation.channels() {
+        let node = ch.target().node().index();
+        if !wanted[node] {
+            continue;
+        }
+        let slot = match ch.target().property() {
+            Property::Translation => 0,
+            Property::Rotation => 1,
+            _ => continue,
+        };
+        let reader = ch.reader(|b| data.get(b.index()).map(Vec::as_slice));
+        let times: Vec<f32> = reader
+            .read_inputs()
+            .ok_or_else(|| err(path, "an animation channel without times"))?
+            .collect();
+        let values: Vec<[f32; 4]> = match reader.read_outputs() {
+            Some(ReadOutputs::Translations(t)) => t.map(|v| [v[0], v[1], v[2], 0.0]).collect(),
+            Some(ReadOutputs::Rotations(r)) => r.into_f32().collect(),
+            _ => return Err(err(path, "an animation channel without values")),
+        };
+        let interpolation = ch.sampler().interpolation();
+        let per_key = if interpolation == Interpolation::CubicSpline {
+            3
+        } else {
+            1
+        };
+        if times.is_empty()
+            || values.len() != times.len() * per_key
+            || times.windows(2).any(|w| !(w[1] >= w[0]))
+        {
+            return Err(err(
+                path,
+                format!(
+                    "node {node}: {} keys and {} values (keys must rise, one value a key, three for cubic splines)",
+                    times.len(),
+                    values.len()
+                ),
+            ));
+        }
+        if values.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(err(
+                path,
+                format!("node {node}: a non-finite animation value"),
+            ));
+        }
+        tracks[index[node]][slot] = Some(Track {
+            times,
+            values,
+            interpolation,
+            rotation: slot == 1,
+        });
+    }
+    let all_times = || {
+        tracks
+            .iter()
+            .flatten()
+            .flatten()
+            .flat_map(|t| t.times.iter().copied())
+    };
+    let start = all_times().fold(f32::INFINITY, f32::min);
+    let end = all_times().fold(f32::NEG_INFINITY, f32::max);
+    if !start.is_finite() || !end.is_finite() {
+        return Err(err(path, "the animation moves no joint of the skeleton"));
+    }
+    // The key rate where keys are even, else the project's 30 fps.
+    let mut steps: Vec<f32> = tracks
+        .iter()
+        .flatten()
+        .flatten()
+        .flat_map(|t| t.times.windows(2).map(|w| w[1] - w[0]))
+        .filter(|d| *d > 1e-6)
+        .collect();
+    steps.sort_by(f32::total_cmp);
+    let rate = steps
+        .get(steps.len() / 2)
+        .map_or(30.0, |d| (1.0 / d).round());
+    let fps = Fps::new(f64::from(rate).clamp(1.0, 240.0)).unwrap_or(Fps::CONTRACT);
+    let frames = ((end - start) * fps.get() as f32).floor() as usize + 1;
+    let rest = rig.rest();
+    let poses = (0..frames)
+        .map(|f| {
+            let t = start + f as f32 / fps.get() as f32;
+            let mut pose = RigPose {
+                locals: rest.locals.clone(),
+                translations: rest.translations.clone(),
+            };
+            for (k, [tr, rot]) in tracks.iter().enumerate() {
+                let above = rig.joints[k].parent.map_or(1.0, |p| scale_above[order[p]]);
+                if let Some(tr) = tr {
+                    let v = tr.at(t);
+                    pose.translations[k] = Vec3::new(v[0], v[1], v[2]) * above;
+                }
+                if let Some(rot) = rot {
+                    pose.locals[k] = Quat::from_array(rot.at(t)).normalize();
+                }
+            }
+            pose
+        })
+        .collect();
+    Ok(SourceMotion {
+        rig,
+        fps,
+        frames: poses,
+        trimmed: None,
+    })
+}
+
+/// Read a glTF or GLB file as an SMPL motion.
+pub fn read(path: &Path, options: &LoadOptions) -> Result<Motion, MotionError> {
+    let source = read_source(path, options)?;
+    super::retarget_source(&source, path, "gltf", options)
+}
+
+/// Parse a glTF or GLB document as an SMPL motion.
+pub fn parse(bytes: &[u8], path: &Path, options: &LoadOptions) -> Result<Motion, MotionError> {
+    let source = parse_source(bytes, path, options)?;
+    super::retarget_source(&source, path, "gltf", options)
+}

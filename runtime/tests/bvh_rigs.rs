@@ -355,3 +355,52 @@ fn convert_writes_smpl_npz_and_bvh_that_read_back() {
         );
     }
 }
+
+#[test]
+fn bad_gltf_documents_are_refused_naming_the_node() {
+    let base = |nodes: &str| {
+        format!(
+            r#"{{"asset": {{"version": "2.0"}}, "nodes": {nodes}, "skins": [{{"joints": [0, 1]}}]}}"#
+        )
+    };
+    let cases = [
+        (
+            base(r#"[{"name": "A", "children": [1]}, {"name": "B", "children": [0]}]"#),
+            "form a cycle",
+        ),
+        (
+            base(
+                r#"[{"name": "A", "children": [2]}, {"name": "B", "children": [2]}, {"name": "C"}]"#,
+            ),
+            "node 2 'C' is a child of both node 0 'A' and node 1 'B'",
+        ),
+        (
+            base(r#"[{"name": "A", "children": [1]}, {"name": "B"}]"#),
+            "no animation",
+        ),
+        (r#"{"asset": {"version": "2.0"}}"#.to_string(), "no skin"),
+        ("{not json".to_string(), "bad.gltf: "),
+    ];
+    for (doc, want) in cases {
+        let e = gltf::parse(
+            doc.as_bytes(),
+            Path::new("bad.gltf"),
+            &LoadOptions::default(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains(want), "{want}: {e}");
+    }
+    // A GLB cut short, and bytes that are nothing.
+    let glb = scratch("short.glb");
+    std::fs::write(&glb, b"glTF\x02\x00\x00\x00\xff\xff\x00\x00").unwrap();
+    let (ok, out) = pamd(&["motion", "info", glb.to_str().unwrap()]);
+    assert!(!ok && out.contains("short.glb"), "{out}");
+    let fbx = scratch("dance.fbx");
+    std::fs::write(&fbx, b"Kaydara FBX Binary").unwrap();
+    let (ok, out) = pamd(&["motion", "info", fbx.to_str().unwrap()]);
+    assert!(
+        !ok && out.contains("export the animation from Blender as glTF"),
+        "{out}"
+    );
+}

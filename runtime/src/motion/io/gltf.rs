@@ -178,10 +178,43 @@ pub fn parse_source(
         )
     })?;
     let nodes: Vec<gltf::Node<'_>> = doc.nodes().collect();
+    let name = |i: usize| {
+        nodes[i]
+            .name()
+            .map_or_else(|| format!("node{i}"), str::to_string)
+    };
     let mut parent = vec![None; nodes.len()];
     for n in &nodes {
         for c in n.children() {
-            parent[c.index()] = Some(n.index());
+            if let Some(p) = parent[c.index()].replace(n.index()) {
+                return Err(err(
+                    path,
+                    format!(
+                        "node {} '{}' is a child of both node {p} '{}' and node {} '{}'",
+                        c.index(),
+                        name(c.index()),
+                        name(p),
+                        n.index(),
+                        name(n.index())
+                    ),
+                ));
+            }
+        }
+    }
+    for start in 0..nodes.len() {
+        let (mut at, mut steps) = (Some(start), 0);
+        while let Some(i) = at {
+            steps += 1;
+            if steps > nodes.len() {
+                return Err(err(
+                    path,
+                    format!(
+                        "node {start} '{}' is its own ancestor: the nodes form a cycle",
+                        name(start)
+                    ),
+                ));
+            }
+            at = parent[i];
         }
     }
     // The skeleton: the skin's joints and every node above them, parents first.
@@ -368,4 +401,40 @@ pub fn read(path: &Path, options: &LoadOptions) -> Result<Motion, MotionError> {
 pub fn parse(bytes: &[u8], path: &Path, options: &LoadOptions) -> Result<Motion, MotionError> {
     let source = parse_source(bytes, path, options)?;
     super::retarget_source(&source, path, "gltf", options)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::Pose;
+    use crate::motion::rig::rerig::{known_answer_rigs, to_gltf};
+    use proptest::prelude::*;
+
+    fn small() -> String {
+        let m = Motion {
+            fps: Fps::CONTRACT,
+            poses: vec![Pose::standing(); 3],
+            contacts: None,
+            meta: crate::motion::Metadata::default(),
+        };
+        to_gltf(&m, &known_answer_rigs()[0].1)
+    }
+
+    #[test]
+    fn a_written_document_reads_back() {
+        let m = parse(small().as_bytes(), Path::new("s.gltf"), &LoadOptions::default()).unwrap();
+        assert_eq!(m.len(), 3);
+    }
+
+    proptest! {
+        #[test]
+        fn mutated_documents_never_panic(flips in prop::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..8)) {
+            let mut bytes = small().into_bytes();
+            for (i, b) in flips {
+                let at = i.index(bytes.len());
+                bytes[at] = b;
+            }
+            let _ = parse(&bytes, Path::new("m.gltf"), &LoadOptions::default());
+        }
+    }
 }

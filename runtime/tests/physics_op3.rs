@@ -176,6 +176,27 @@ fn bvh_captures_of_other_rigs_stay_up() {
         );
         assert!(result["seconds"].as_f64().unwrap() > 1.0, "{result}");
     }
+    // And a glTF character through its skeleton map.
+    let gltf = workspace_root().join("tests/fixtures/motion/gltf");
+    let recording = temp("cesium_man.rec.npz");
+    let played = Command::new(PAMD)
+        .arg("play")
+        .arg(gltf.join("cesium_man.gltf"))
+        .arg("--skeleton-map")
+        .arg(gltf.join("cesium_man.map.toml"))
+        .args(["--robot", "op3", "--sim", "--fast", "--record"])
+        .arg(&recording)
+        .output()
+        .unwrap();
+    assert!(
+        played.status.success(),
+        "{}",
+        String::from_utf8_lossy(&played.stderr)
+    );
+    let (result, code) = check(&python, &model, &recording);
+    eprintln!("cesium_man: {result}");
+    assert_eq!(result["fell"], false, "Cesium Man fell: {result}");
+    assert_eq!(code, 0);
 }
 
 // With the OP3's former acceleration limit of 1500 deg/s^2 these cases fail: the first 20 s of

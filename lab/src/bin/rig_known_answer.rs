@@ -1,6 +1,7 @@
 //! Known-answer table of the BVH reader: dance-with-melody dances written onto the synthetic
 //! rigs of `pamd::motion::rig::rerig` (six naming families; T-pose, A-pose and bones along
-//! their own axes; units, up axes, extra roots, hip and twist joints) and read back.
+//! their own axes; units, up axes, extra roots, hip and twist joints) as BVH and as glTF,
+//! and read back.
 //!
 //!     cargo run --release -p pamd-lab --bin rig_known_answer -- [DATA_DIR] [--seconds S] [--joints]
 //!
@@ -9,9 +10,9 @@
 
 use std::path::{Path, PathBuf};
 
-use pamd::motion::io::{LoadOptions, bvh, load};
+use pamd::motion::io::{LoadOptions, bvh, gltf, load};
 use pamd::motion::resample::to_fps;
-use pamd::motion::rig::rerig::{carried, compare, known_answer_rigs, to_bvh};
+use pamd::motion::rig::rerig::{carried, compare, known_answer_rigs, to_bvh, to_gltf};
 use pamd::motion::{Fps, Motion};
 
 fn main() -> anyhow::Result<()> {
@@ -53,18 +54,27 @@ fn main() -> anyhow::Result<()> {
     );
     println!("| rig | rotation mean | rotation p95 | position mean | position p95 |");
     println!("|---|---|---|---|---|");
-    for (name, spec) in known_answer_rigs() {
+    for ((name, spec), as_gltf) in known_answer_rigs()
+        .into_iter()
+        .flat_map(|r| [(r, false), (r, true)])
+    {
         let joints = carried(spec.family);
         let (mut both, mut reads) = (Vec::new(), Vec::new());
         for m in &dances {
-            let read = bvh::parse(
-                &to_bvh(m, &spec),
-                Path::new("rig.bvh"),
-                &LoadOptions::default(),
-            )?;
+            let options = LoadOptions::default();
+            let read = if as_gltf {
+                gltf::parse(
+                    to_gltf(m, &spec).as_bytes(),
+                    Path::new("rig.gltf"),
+                    &options,
+                )?
+            } else {
+                bvh::parse(&to_bvh(m, &spec), Path::new("rig.bvh"), &options)?
+            };
             both.push(m.clone());
             reads.push(read);
         }
+        let name = format!("{name}, {}", if as_gltf { "glTF" } else { "BVH" });
         let cat = |ms: &[Motion]| Motion {
             poses: ms.iter().flat_map(|m| m.poses.iter().copied()).collect(),
             ..ms[0].clone()

@@ -23,7 +23,8 @@ enum MotionCommand {
     /// Format, frames, frame rate, duration, root travel and non-finite frames of a file;
     /// for a BVH, the skeleton family, units, up axis, rest pose and joint mapping.
     Info {
-        /// A .pkl (AIST++, EDGE), .npz (pamd, AMASS, dance-with-melody) or .bvh file.
+        /// A .pkl (AIST++, EDGE), .npz (pamd, AMASS, dance-with-melody), .bvh (any humanoid
+        /// skeleton) or .gltf/.glb (a skinned animation) file.
         file: PathBuf,
         #[command(flatten)]
         read: DanceFileArgs,

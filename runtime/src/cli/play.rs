@@ -23,7 +23,8 @@ use std::sync::atomic::AtomicBool;
     pamd play dance.bvh --robot ./my_robot.toml --port /dev/ttyUSB0\n  \
     pamd play dance.npz --robot op3 --port link:/dev/ttyACM0")]
 pub struct PlayArgs {
-    /// Dance file: pamd .npz, SMPL/AMASS .npz, AIST++ or EDGE .pkl, BVH.
+    /// Dance file: pamd .npz, SMPL/AMASS .npz, AIST++ or EDGE .pkl, BVH of any humanoid
+    /// skeleton, glTF/GLB (FBX: export it from Blender as glTF).
     file: PathBuf,
     /// Robot: a shipped name (see `pamd robots`) or a robot TOML file.
     #[arg(long)]

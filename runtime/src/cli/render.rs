@@ -20,7 +20,8 @@ use std::path::PathBuf;
     pamd render dance.npz --music song.flac -o dance.html\n  \
     pamd render dance.pkl -o dance.bvh")]
 pub struct RenderArgs {
-    /// Dance file: pamd .npz, SMPL/AMASS .npz, AIST++ or EDGE .pkl, BVH.
+    /// Dance file: pamd .npz, SMPL/AMASS .npz, AIST++ or EDGE .pkl, BVH of any humanoid
+    /// skeleton, glTF/GLB (FBX: export it from Blender as glTF).
     file: PathBuf,
     /// Output: .png (key frames and servo plots), .gif (animation), .html (interactive), .bvh.
     #[arg(short, long)]

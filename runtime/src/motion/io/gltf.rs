@@ -22,6 +22,9 @@ use super::error::MotionError;
 use crate::motion::pose::{Fps, Motion};
 use crate::motion::rig::{Rig, RigJoint, RigPose, SourceMotion};
 
+/// The longest animation read: its keys' times are not trusted to size the frames.
+const MAX_SECONDS: f32 = 4.0 * 3600.0;
+
 fn err(path: &Path, reason: impl Into<String>) -> MotionError {
     MotionError::Gltf {
         path: path.into(),
@@ -312,7 +315,8 @@ pub fn parse_source(
         };
         if times.is_empty()
             || values.len() != times.len() * per_key
-            || times.windows(2).any(|w| !(w[1] >= w[0]))
+            || times.iter().any(|t| !t.is_finite())
+            || times.windows(2).any(|w| w[1] < w[0])
         {
             return Err(err(
                 path,
@@ -361,6 +365,15 @@ pub fn parse_source(
         .get(steps.len() / 2)
         .map_or(30.0, |d| (1.0 / d).round());
     let fps = Fps::new(f64::from(rate).clamp(1.0, 240.0)).unwrap_or(Fps::CONTRACT);
+    if end - start > MAX_SECONDS {
+        return Err(err(
+            path,
+            format!(
+                "the animation lasts {:.0} s, more than the {MAX_SECONDS:.0} s pamd reads from one file",
+                end - start
+            ),
+        ));
+    }
     let frames = ((end - start) * fps.get() as f32).floor() as usize + 1;
     let rest = rig.rest();
     let poses = (0..frames)
@@ -422,8 +435,41 @@ mod tests {
 
     #[test]
     fn a_written_document_reads_back() {
-        let m = parse(small().as_bytes(), Path::new("s.gltf"), &LoadOptions::default()).unwrap();
+        let m = parse(
+            small().as_bytes(),
+            Path::new("s.gltf"),
+            &LoadOptions::default(),
+        )
+        .unwrap();
         assert_eq!(m.len(), 3);
+    }
+
+    #[test]
+    fn key_times_cannot_ask_for_years_of_frames() {
+        let mut doc: serde_json::Value = serde_json::from_str(&small()).unwrap();
+        let uri = doc["buffers"][0]["uri"].as_str().unwrap().to_string();
+        let (head, data) = uri.split_once(";base64,").unwrap();
+        let mut bytes = base64::engine::general_purpose::STANDARD
+            .decode(data)
+            .unwrap();
+        // The three key times lead the buffer.
+        for (k, t) in [0.0f32, 1e6, 2e6].iter().enumerate() {
+            bytes[4 * k..4 * k + 4].copy_from_slice(&t.to_le_bytes());
+        }
+        let uri = format!(
+            "{head};base64,{}",
+            base64::engine::general_purpose::STANDARD.encode(&bytes)
+        );
+        doc["buffers"][0]["uri"] = serde_json::json!(uri);
+        doc["accessors"][0]["max"] = serde_json::json!([2e6]);
+        let e = parse(
+            doc.to_string().as_bytes(),
+            Path::new("long.gltf"),
+            &LoadOptions::default(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("more than the 14400 s pamd reads"), "{e}");
     }
 
     proptest! {

@@ -461,6 +461,11 @@ impl RigRetarget {
         g
     }
 
+    /// The rotation from the source's world to the project's z-up world.
+    pub fn world(&self) -> Quat {
+        self.world
+    }
+
     /// The SMPL pose of one source frame, in the z-up world.
     pub fn pose(&self, rig_globals: &RigGlobals) -> Pose {
         let g = self.globals(rig_globals);

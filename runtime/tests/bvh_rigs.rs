@@ -13,7 +13,9 @@ use std::process::Command;
 use pamd::motion::io::{LoadOptions, MotionError, bvh, gltf, load};
 use pamd::motion::resample::to_fps;
 use pamd::motion::rig::SkeletonMap;
-use pamd::motion::rig::rerig::{RestStyle, carried, compare, known_answer_rigs, to_bvh, to_gltf};
+use pamd::motion::rig::rerig::{
+    RestStyle, as_written, carried, compare, known_answer_rigs, to_bvh, to_gltf,
+};
 use pamd::motion::{Fps, Motion};
 
 const PAMD: &str = env!("CARGO_BIN_EXE_pamd");
@@ -235,10 +237,10 @@ fn smpl_dances_re_rigged_read_back_to_the_known_answer() {
             )
             .unwrap_or_else(|e| panic!("{name} on {rig} as glTF: {e}"));
             for (what, read) in [("BVH", read), ("glTF", read_gltf)] {
-                let e = compare(m, &read, &carried(spec.family));
+                let e = compare(&as_written(m, &spec), &read, &carried(spec.family));
                 eprintln!("{name} on {rig} as {what}: {e:?}");
                 assert!(e.position_mean_m < 0.01, "{name} on {rig} as {what}: {e:?}");
-                if spec.rest != RestStyle::BonesAlongX {
+                if spec.rest != RestStyle::BonesAlongX || spec.tpose_first_frame {
                     assert!(
                         e.rotation_mean_deg < 2.0,
                         "{name} on {rig} as {what}: {e:?}"

@@ -241,7 +241,10 @@ fn wrong_shapes_and_missing_keys_in_npz() {
     let msg = load(Path::new("dance.fbx"), &LoadOptions::default())
         .unwrap_err()
         .to_string();
-    assert!(msg.contains("dance.fbx") && msg.contains("'fbx'"), "{msg}");
+    assert!(
+        msg.contains("dance.fbx") && msg.contains("FBX is not read"),
+        "{msg}"
+    );
 }
 
 fn dance(frames: usize) -> Motion {
@@ -371,12 +374,17 @@ fn bvh_in_metres_and_another_channel_order() {
 fn bvh_errors_name_line_and_joint() {
     let bvh = pamd::motion::io::bvh::to_string(&dance(2));
     let path = scratch("renamed.bvh");
+    // Another rig's name for the knee is read as the knee; a name no rig uses is not.
     std::fs::write(&path, bvh.replace("JOINT l_knee", "JOINT LeftKnee")).unwrap();
+    let m = load(&path, &LoadOptions::default()).unwrap();
+    assert_eq!(m.len(), 2);
+    std::fs::write(&path, bvh.replace("JOINT l_knee", "JOINT Gizmo")).unwrap();
     let msg = load(&path, &LoadOptions::default())
         .unwrap_err()
         .to_string();
     assert!(
-        msg.contains("renamed.bvh") && msg.contains("'LeftKnee'") && msg.contains("line "),
+        msg.contains("renamed.bvh: line 2: the skeleton has no l knee")
+            && msg.contains("--skeleton-map"),
         "{msg}"
     );
 

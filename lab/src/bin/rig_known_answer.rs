@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 use pamd::motion::io::{LoadOptions, bvh, gltf, load};
 use pamd::motion::resample::to_fps;
-use pamd::motion::rig::rerig::{carried, compare, known_answer_rigs, to_bvh, to_gltf};
+use pamd::motion::rig::rerig::{as_written, carried, compare, known_answer_rigs, to_bvh, to_gltf};
 use pamd::motion::{Fps, Motion};
 
 fn main() -> anyhow::Result<()> {
@@ -71,7 +71,7 @@ fn main() -> anyhow::Result<()> {
             } else {
                 bvh::parse(&to_bvh(m, &spec), Path::new("rig.bvh"), &options)?
             };
-            both.push(m.clone());
+            both.push(as_written(m, &spec));
             reads.push(read);
         }
         let name = format!("{name}, {}", if as_gltf { "glTF" } else { "BVH" });

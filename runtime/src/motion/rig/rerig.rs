@@ -10,7 +10,7 @@ use glam::{EulerRot, Quat, Vec3};
 
 use super::to_smpl::UpAxis;
 use crate::motion::fk::forward;
-use crate::motion::pose::Motion;
+use crate::motion::pose::{Motion, Pose};
 use crate::motion::skeleton::{JOINTS, Joint, OFFSETS, Y_UP_TO_Z_UP};
 
 /// A rig family's joint names, SMPL order; `None` where the family has no such joint.
@@ -202,6 +202,8 @@ pub struct RigSpec {
     pub twist_joints: bool,
     /// Rotation channel order; the rotation is the product in this order.
     pub order: EulerRot,
+    /// Put a T-pose before the motion's first frame, as many exporters do.
+    pub tpose_first_frame: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -223,29 +225,11 @@ struct OutJoint {
 
 /// The SMPL child a joint's bone points to, for laying bones along x.
 fn bone_child(j: Joint) -> Option<Joint> {
-    use Joint::*;
-    Some(match j {
-        Pelvis => Spine1,
-        Spine3 => Neck,
-        LHip => LKnee,
-        RHip => RKnee,
-        LKnee => LAnkle,
-        RKnee => RAnkle,
-        LAnkle => LFoot,
-        RAnkle => RFoot,
-        Spine1 => Spine2,
-        Spine2 => Spine3,
-        Neck => Head,
-        LCollar => LShoulder,
-        RCollar => RShoulder,
-        LShoulder => LElbow,
-        RShoulder => RElbow,
-        LElbow => LWrist,
-        RElbow => RWrist,
-        LWrist => LHand,
-        RWrist => RHand,
-        _ => return None,
-    })
+    match j {
+        Joint::Pelvis => Some(Joint::Spine1),
+        Joint::Spine3 => Some(Joint::Neck),
+        _ => super::to_smpl::primary_child(j),
+    }
 }
 
 /// Each SMPL joint's rig frame at the rest pose, in SMPL's body frame: the rig's global
@@ -403,6 +387,7 @@ fn emit(
 
 /// The motion as BVH text on the rig.
 pub fn to_bvh(motion: &Motion, spec: &RigSpec) -> String {
+    let motion = &as_written(motion, spec);
     let b = rest_frames(spec.rest, &spec.family.names());
     let joints = layout(spec, &b);
     let u = spec.units_per_metre;
@@ -531,6 +516,7 @@ fn rig_frames(
 /// (and, for a z-up rig, a `Z_UP` node that turns it into glTF's y-up world), one animation
 /// with a linear rotation channel a joint and the hips' translation.
 pub fn to_gltf(motion: &Motion, spec: &RigSpec) -> String {
+    let motion = &as_written(motion, spec);
     use base64::Engine as _;
     let b = rest_frames(spec.rest, &spec.family.names());
     let joints = layout(spec, &b);
@@ -670,6 +656,20 @@ pub fn compare(original: &Motion, read: &Motion, joints: &[Joint]) -> Errors {
     }
 }
 
+/// The motion a rig is written with: the original, after a T-pose frame where the spec asks
+/// for one (the T-pose stands where the first frame does).
+pub fn as_written(motion: &Motion, spec: &RigSpec) -> Motion {
+    let mut m = motion.clone();
+    if spec.tpose_first_frame {
+        let mut t = Pose::standing();
+        if let Some(first) = motion.poses.first() {
+            t.root = first.root;
+        }
+        m.poses.insert(0, t);
+    }
+    m
+}
+
 /// The SMPL joints a family's rig carries.
 pub fn carried(family: Family) -> Vec<Joint> {
     let names = family.names();
@@ -691,6 +691,7 @@ pub fn known_answer_rigs() -> Vec<(&'static str, RigSpec)> {
         six_channels: false,
         twist_joints: false,
         order: EulerRot::XYZ,
+        tpose_first_frame: false,
     };
     vec![
         ("Mixamo, T-pose, cm, y-up, XYZ", base),
@@ -745,6 +746,18 @@ pub fn known_answer_rigs() -> Vec<(&'static str, RigSpec)> {
             },
         ),
         (
+            "Bandai-Namco, bones along x, T-pose first frame",
+            RigSpec {
+                family: Family::BandaiNamco,
+                rest: RestStyle::BonesAlongX,
+                root_above_hips: true,
+                six_channels: true,
+                order: EulerRot::ZYX,
+                tpose_first_frame: true,
+                ..base
+            },
+        ),
+        (
             "Mixamo, bones along x, cm, z-up, ZXY",
             RigSpec {
                 rest: RestStyle::BonesAlongX,
@@ -760,7 +773,7 @@ pub fn known_answer_rigs() -> Vec<(&'static str, RigSpec)> {
 mod tests {
     use super::*;
     use crate::motion::io::{LoadOptions, bvh};
-    use crate::motion::{Fps, Metadata, Pose};
+    use crate::motion::{Fps, Metadata};
     use std::path::Path;
 
     /// A made-up dance: every joint swinging on its own slow sine, the body walking.
@@ -810,8 +823,8 @@ mod tests {
             let text = to_bvh(&m, &spec);
             let read = bvh::parse(&text, Path::new("rig.bvh"), &LoadOptions::default())
                 .unwrap_or_else(|e| panic!("{name}: {e}"));
-            let e = compare(&m, &read, &carried(spec.family));
-            let standing = spec.rest != RestStyle::BonesAlongX;
+            let e = compare(&as_written(&m, &spec), &read, &carried(spec.family));
+            let standing = spec.rest != RestStyle::BonesAlongX || spec.tpose_first_frame;
             let doc = to_gltf(&m, &spec);
             let read = crate::motion::io::gltf::parse(
                 doc.as_bytes(),
@@ -819,7 +832,7 @@ mod tests {
                 &LoadOptions::default(),
             )
             .unwrap_or_else(|e| panic!("{name} as glTF: {e}"));
-            let g = compare(&m, &read, &carried(spec.family));
+            let g = compare(&as_written(&m, &spec), &read, &carried(spec.family));
             eprintln!("{name} as glTF: {g:?}");
             assert!(g.position_mean_m < 0.01, "{name} as glTF: {g:?}");
             if standing {

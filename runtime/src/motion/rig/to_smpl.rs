@@ -39,6 +39,9 @@ pub enum RestPose {
     TPose,
     /// Standing, arms lowered (an A-pose, or arms at the sides).
     APose,
+    /// Not a standing pose, but the motion's first frame is a T-pose (as many exporters
+    /// write one): calibrated from that frame.
+    FirstFrameTPose,
     /// Not a standing pose: bone rolls were fitted to the motion.
     NotStanding,
 }
@@ -49,6 +52,10 @@ impl RestPose {
         match self {
             RestPose::TPose => "T-pose (calibrated from it)",
             RestPose::APose => "standing, arms lowered (A-pose; calibrated from it)",
+            RestPose::FirstFrameTPose => {
+                "not a standing pose (bones along their own axes?); calibrated from the first \
+                 frame, a T-pose"
+            }
             RestPose::NotStanding => {
                 "not a standing pose (bones along their own axes?); bone rolls fitted to the \
                  motion: knees and elbows as hinges"
@@ -81,8 +88,9 @@ enum Plan {
     },
 }
 
-/// The SMPL child a chain continues through; branching joints and leaves have none.
-fn primary_child(j: Joint) -> Option<Joint> {
+/// The SMPL child a chain continues through; branching joints (pelvis, chest) and leaves
+/// have none.
+pub(super) fn primary_child(j: Joint) -> Option<Joint> {
     use Joint::*;
     Some(match j {
         Spine1 => Spine2,
@@ -318,8 +326,17 @@ impl RigRetarget {
             world,
             hinges,
         };
-        // Calibrate from the rest pose where it stands; otherwise fit rolls to the motion.
+        // Calibrate from the rest pose where it stands, else from a first frame that is a
+        // T-pose; otherwise fit rolls to the motion.
         me.rest = me.classify(&rest);
+        let first = frames.first().map(|f| rig.forward(f));
+        if me.rest == RestPose::NotStanding
+            && let Some(first) = first.filter(|f| me.classify(f) == RestPose::TPose)
+        {
+            me.rest = RestPose::FirstFrameTPose;
+            me.calibrate(&first, &[], true);
+            return me;
+        }
         let standing = me.rest != RestPose::NotStanding;
         me.calibrate(&rest, if standing { &[] } else { &sample }, standing);
         me

@@ -90,6 +90,151 @@ fn buffers(
         .collect()
 }
 
+/// Every index the reader follows points at something: the `gltf` crate's validation leaves
+/// some unchecked and its accessors unwrap them.
+fn check_indices(root: &gltf::json::Root, path: &Path) -> Result<(), MotionError> {
+    let n = root.nodes.len();
+    let bad = |what: String| Err(err(path, what));
+    for (i, node) in root.nodes.iter().enumerate() {
+        if let Some(c) = node.children.iter().flatten().find(|c| c.value() >= n) {
+            return bad(format!(
+                "node {i} has child {}, which does not exist",
+                c.value()
+            ));
+        }
+    }
+    for (i, skin) in root.skins.iter().enumerate() {
+        if let Some(j) = skin.joints.iter().find(|j| j.value() >= n) {
+            return bad(format!(
+                "skin {i} names joint node {}, which does not exist",
+                j.value()
+            ));
+        }
+    }
+    for (i, anim) in root.animations.iter().enumerate() {
+        for (k, ch) in anim.channels.iter().enumerate() {
+            if ch.target.node.value() >= n || ch.sampler.value() >= anim.samplers.len() {
+                return bad(format!(
+                    "animation {i} channel {k} names a node or sampler that does not exist"
+                ));
+            }
+        }
+        for (k, s) in anim.samplers.iter().enumerate() {
+            if s.input.value() >= root.accessors.len() || s.output.value() >= root.accessors.len() {
+                return bad(format!(
+                    "animation {i} sampler {k} names an accessor that does not exist"
+                ));
+            }
+        }
+    }
+    for (i, a) in root.accessors.iter().enumerate() {
+        if a.buffer_view
+            .is_some_and(|v| v.value() >= root.buffer_views.len())
+        {
+            return bad(format!(
+                "accessor {i} names a buffer view that does not exist"
+            ));
+        }
+    }
+    for (i, v) in root.buffer_views.iter().enumerate() {
+        if v.buffer.value() >= root.buffers.len() {
+            return bad(format!(
+                "buffer view {i} names a buffer that does not exist"
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Refuse what the `gltf` crate accepts but would panic on when read: an unknown channel
+/// path or interpolation, an accessor of an unknown component type or shape, and sparse
+/// accessors (not read here).
+fn check_animation(
+    root: &gltf::json::Root,
+    animation: usize,
+    path: &Path,
+) -> Result<(), MotionError> {
+    use gltf::json::accessor::{ComponentType as C, GenericComponentType, Type as T};
+    use gltf::json::animation::Property as P;
+    use gltf::json::validation::Checked::Valid;
+    let Some(anim) = root.animations.get(animation) else {
+        return Err(err(path, format!("no animation {animation}")));
+    };
+    // The accessor exists, is dense, has one of the shapes `allowed` (type, component type,
+    // bytes an element), and its view's stride holds an element.
+    let accessor = |i: usize, allowed: &[(T, C, usize)]| -> Result<(), MotionError> {
+        let bad = |why: &str| err(path, format!("animation {animation}: accessor {i} {why}"));
+        let a = root.accessors.get(i).ok_or_else(|| bad("does not exist"))?;
+        if a.sparse.is_some() {
+            return Err(bad("is sparse, which pamd does not read"));
+        }
+        let (Valid(kind), Valid(GenericComponentType(component))) = (a.type_, a.component_type)
+        else {
+            return Err(bad("has an unknown type or component type"));
+        };
+        let Some(&(_, _, size)) = allowed
+            .iter()
+            .find(|(t, c, _)| *t == kind && *c == component)
+        else {
+            return Err(bad(&format!(
+                "holds {kind:?} of {component:?}, not what its channel needs"
+            )));
+        };
+        let stride = a
+            .buffer_view
+            .and_then(|v| root.buffer_views.get(v.value()))
+            .and_then(|v| v.byte_stride)
+            .map_or(size, |s| s.0);
+        if stride < size {
+            return Err(bad(&format!(
+                "has a stride of {stride} bytes for {size}-byte elements"
+            )));
+        }
+        Ok(())
+    };
+    for (k, ch) in anim.channels.iter().enumerate() {
+        let Valid(property) = ch.target.path else {
+            return Err(err(
+                path,
+                format!("animation {animation} channel {k}: an unknown target path"),
+            ));
+        };
+        let sampler = anim.samplers.get(ch.sampler.value()).ok_or_else(|| {
+            err(
+                path,
+                format!(
+                    "animation {animation} channel {k}: no sampler {}",
+                    ch.sampler.value()
+                ),
+            )
+        })?;
+        if !matches!(sampler.interpolation, Valid(_)) {
+            return Err(err(
+                path,
+                format!(
+                    "animation {animation} sampler {}: an unknown interpolation",
+                    ch.sampler.value()
+                ),
+            ));
+        }
+        let output: &[(T, C, usize)] = match property {
+            P::Translation => &[(T::Vec3, C::F32, 12)],
+            P::Rotation => &[
+                (T::Vec4, C::F32, 16),
+                (T::Vec4, C::I16, 8),
+                (T::Vec4, C::U16, 8),
+                (T::Vec4, C::I8, 4),
+                (T::Vec4, C::U8, 4),
+            ],
+            // Scale and morph weights are not read.
+            _ => continue,
+        };
+        accessor(sampler.input.value(), &[(T::Scalar, C::F32, 4)])?;
+        accessor(sampler.output.value(), output)?;
+    }
+    Ok(())
+}
+
 /// One animated property of one node.
 struct Track {
     times: Vec<f32>,
@@ -173,6 +318,7 @@ pub fn parse_source(
         document: doc,
         blob,
     } = gltf::Gltf::from_slice(bytes).map_err(|e| err(path, e.to_string()))?;
+    check_indices(doc.as_json(), path)?;
     let data = buffers(&doc, blob.as_deref(), path)?;
     let skin = doc.skins().next().ok_or_else(|| {
         err(
@@ -287,6 +433,7 @@ pub fn parse_source(
             .ok_or_else(|| err(path, "no animation"))?,
     };
     let mut tracks: Vec<[Option<Track>; 2]> = (0..order.len()).map(|_| [None, None]).collect();
+    check_animation(doc.as_json(), animation.index(), path)?;
     for ch in animation.channels() {
         let node = ch.target().node().index();
         if !wanted[node] {
@@ -472,7 +619,23 @@ mod tests {
         assert!(e.contains("more than the 14400 s pamd reads"), "{e}");
     }
 
+    #[test]
+    fn unknown_enum_values_are_errors_not_panics() {
+        for (from, to) in [
+            ("\"rotation\"", "\"rotatiom\""),
+            ("\"LINEAR\"", "\"LINEAT\""),
+            ("\"VEC4\"", "\"VEC5\""),
+            ("5126", "5127"),
+        ] {
+            let doc = small().replacen(from, to, 1);
+            assert_ne!(doc, small(), "{from}");
+            let r = parse(doc.as_bytes(), Path::new("e.gltf"), &LoadOptions::default());
+            assert!(r.is_err(), "{to}");
+        }
+    }
+
     proptest! {
+        #![proptest_config(ProptestConfig::with_cases(512))]
         #[test]
         fn mutated_documents_never_panic(flips in prop::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..8)) {
             let mut bytes = small().into_bytes();

@@ -693,6 +693,14 @@ pub fn known_answer_rigs() -> Vec<(&'static str, RigSpec)> {
         order: EulerRot::XYZ,
         tpose_first_frame: false,
     };
+    let bandai = RigSpec {
+        family: Family::BandaiNamco,
+        rest: RestStyle::BonesAlongX,
+        root_above_hips: true,
+        six_channels: true,
+        order: EulerRot::ZYX,
+        ..base
+    };
     vec![
         ("Mixamo, T-pose, cm, y-up, XYZ", base),
         (
@@ -715,14 +723,7 @@ pub fn known_answer_rigs() -> Vec<(&'static str, RigSpec)> {
         ),
         (
             "Bandai-Namco, bones along x, cm, root above hips, 6 channels",
-            RigSpec {
-                family: Family::BandaiNamco,
-                rest: RestStyle::BonesAlongX,
-                root_above_hips: true,
-                six_channels: true,
-                order: EulerRot::ZYX,
-                ..base
-            },
+            bandai,
         ),
         (
             "Blender .L/.R, A-pose, metres, z-up",
@@ -748,13 +749,8 @@ pub fn known_answer_rigs() -> Vec<(&'static str, RigSpec)> {
         (
             "Bandai-Namco, bones along x, T-pose first frame",
             RigSpec {
-                family: Family::BandaiNamco,
-                rest: RestStyle::BonesAlongX,
-                root_above_hips: true,
-                six_channels: true,
-                order: EulerRot::ZYX,
                 tpose_first_frame: true,
-                ..base
+                ..bandai
             },
         ),
         (

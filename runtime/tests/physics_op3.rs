@@ -21,6 +21,7 @@ mod common;
 use bridge::Ticks;
 use pamd::motion::io::npz::{self, Member};
 use pamd::units::Radians;
+use std::ffi::OsStr;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -89,14 +90,14 @@ fn check(python: &Path, model: &Path, recording: &Path) -> (serde_json::Value, i
     (serde_json::from_str(line).unwrap(), code)
 }
 
-/// Play a dance file on the simulated OP3, record the goals and run the physics check on
-/// them; the check's report.
+/// Play a dance file on the simulated OP3 (`extra` arguments added to `pamd play`), record
+/// the goals and run the physics check on them; the check's report.
 fn play_and_check(
     python: &Path,
     model: &Path,
     file: &Path,
     name: &str,
-    seconds: Option<&str>,
+    extra: &[&OsStr],
 ) -> serde_json::Value {
     let recording = temp(&format!("{name}.rec.npz"));
     let mut play = Command::new(PAMD);
@@ -110,10 +111,8 @@ fn play_and_check(
             "--trim-non-finite",
             "--record",
         ])
-        .arg(&recording);
-    if let Some(s) = seconds {
-        play.args(["--seconds", s]);
-    }
+        .arg(&recording)
+        .args(extra);
     let played = play.output().unwrap();
     assert!(
         played.status.success(),
@@ -142,7 +141,7 @@ fn dance_stays_up(name: &str) {
         &model,
         &dances.join(format!("{name}.npz")),
         name,
-        Some(SECONDS),
+        &["--seconds".as_ref(), SECONDS.as_ref()],
     );
     // Soft start, 20 s of dance and the ease to rest were all simulated.
     assert!(result["seconds"].as_f64().unwrap() > 22.0, "{result}");
@@ -167,36 +166,19 @@ fn bvh_captures_of_other_rigs_stay_up() {
         "poser_cmu_02_02_walk",
         "bvh_anim_mocapbank",
     ] {
-        let result = play_and_check(
-            &python,
-            &model,
-            &dir.join(format!("{name}.bvh")),
-            name,
-            None,
-        );
+        let result = play_and_check(&python, &model, &dir.join(format!("{name}.bvh")), name, &[]);
         assert!(result["seconds"].as_f64().unwrap() > 1.0, "{result}");
     }
     // And a glTF character through its skeleton map.
     let gltf = workspace_root().join("tests/fixtures/motion/gltf");
-    let recording = temp("cesium_man.rec.npz");
-    let played = Command::new(PAMD)
-        .arg("play")
-        .arg(gltf.join("cesium_man.gltf"))
-        .arg("--skeleton-map")
-        .arg(gltf.join("cesium_man.map.toml"))
-        .args(["--robot", "op3", "--sim", "--fast", "--record"])
-        .arg(&recording)
-        .output()
-        .unwrap();
-    assert!(
-        played.status.success(),
-        "{}",
-        String::from_utf8_lossy(&played.stderr)
+    let map = gltf.join("cesium_man.map.toml");
+    play_and_check(
+        &python,
+        &model,
+        &gltf.join("cesium_man.gltf"),
+        "cesium_man",
+        &["--skeleton-map".as_ref(), map.as_os_str()],
     );
-    let (result, code) = check(&python, &model, &recording);
-    eprintln!("cesium_man: {result}");
-    assert_eq!(result["fell"], false, "Cesium Man fell: {result}");
-    assert_eq!(code, 0);
 }
 
 // With the OP3's former acceleration limit of 1500 deg/s^2 these cases fail: the first 20 s of

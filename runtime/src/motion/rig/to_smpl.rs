@@ -114,19 +114,24 @@ pub(super) fn primary_child(j: Joint) -> Option<Joint> {
     })
 }
 
-/// From SMPL joint `from` (inclusive) along its chain, the first joint with a source joint,
-/// and the SMPL rest vector to it from `from`'s parent, in the parent's frame.
-fn chain_end(mapping: &SmplMapping, from: Joint) -> Option<(usize, Vec3)> {
+/// From SMPL joint `from` (inclusive) down its chain (and on from the chest to the neck),
+/// every joint with a source joint: the SMPL joint, its source joint, and the SMPL rest
+/// vector to it from `from`'s parent, in the parent's frame (joints between without a
+/// source turn with their parents, so their offsets add up).
+fn chain(mapping: &SmplMapping, from: Joint) -> impl Iterator<Item = (Joint, usize, Vec3)> + '_ {
     let mut v = Vec3::ZERO;
-    let mut at = Some(from);
-    while let Some(j) = at {
+    std::iter::successors(Some(from), |&j| {
+        primary_child(j).or((j == Joint::Spine3).then_some(Joint::Neck))
+    })
+    .filter_map(move |j| {
         v += OFFSETS[j.index()];
-        if let Some(s) = mapping.source[j.index()] {
-            return Some((s, v));
-        }
-        at = primary_child(j);
-    }
-    None
+        mapping.source[j.index()].map(|s| (j, s, v))
+    })
+}
+
+/// The first joint with a source joint along `from`'s chain, and the SMPL rest vector to it.
+fn chain_end(mapping: &SmplMapping, from: Joint) -> Option<(usize, Vec3)> {
+    chain(mapping, from).next().map(|(_, s, v)| (s, v))
 }
 
 fn arc(from: Vec3, to: Vec3) -> Quat {
@@ -213,27 +218,11 @@ impl RigRetarget {
                         (Joint::Neck, Joint::LCollar, Joint::RCollar, Joint::Head)
                     };
                     let up = chain_end(mapping, up_child);
-                    // The torso point: the SMPL vector to it summed down the chain.
-                    let torso = {
-                        let mut v = Vec3::ZERO;
-                        let mut at = Some(up_child);
-                        let mut found = None;
-                        while let Some(k) = at {
-                            v += OFFSETS[k.index()];
-                            if let Some(s) = src(k) {
-                                found = Some((s, v));
-                                if k == top {
-                                    break;
-                                }
-                            }
-                            at = primary_child(k).or(if k == Joint::Spine3 {
-                                Some(Joint::Neck)
-                            } else {
-                                None
-                            });
-                        }
-                        found
-                    };
+                    // The torso point: `top` if the rig has it, else the chain's last joint.
+                    let torso = chain(mapping, up_child)
+                        .find(|(k, ..)| *k == top)
+                        .or_else(|| chain(mapping, up_child).last())
+                        .map(|(_, s, v)| (s, v));
                     match (up, chain_end(mapping, l), chain_end(mapping, r), torso) {
                         (Some(up), Some(left), Some(right), Some(torso)) => Plan::Branches {
                             src: s,
@@ -272,8 +261,7 @@ impl RigRetarget {
         };
 
         let mut hinges = [None; JOINTS];
-        // Knees bend about SMPL's x axis, elbows about its y axis.
-        // Knees bend backward, elbows forward.
+        // Knees bend backward about SMPL's x axis, elbows forward about its y axis.
         for (upper, mid, low, axis, bend) in [
             (
                 Joint::LHip,
@@ -329,9 +317,11 @@ impl RigRetarget {
         // Calibrate from the rest pose where it stands, else from a first frame that is a
         // T-pose; otherwise fit rolls to the motion.
         me.rest = me.classify(&rest);
-        let first = frames.first().map(|f| rig.forward(f));
         if me.rest == RestPose::NotStanding
-            && let Some(first) = first.filter(|f| me.classify(f) == RestPose::TPose)
+            && let Some(first) = frames
+                .first()
+                .map(|f| rig.forward(f))
+                .filter(|f| me.classify(f) == RestPose::TPose)
         {
             me.rest = RestPose::FirstFrameTPose;
             me.calibrate(&first, &[], true);

@@ -89,12 +89,17 @@ fn translations(bvh: &BvhText) -> Vec<Translation> {
         .collect()
 }
 
-fn set_axis(v: &mut Vec3, axis: Axis, value: f32) {
+/// A vector's component along a channel's axis.
+fn component(axis: Axis) -> usize {
     match axis {
-        Axis::X => v.x = value,
-        Axis::Y => v.y = value,
-        Axis::Z => v.z = value,
+        Axis::X => 0,
+        Axis::Y => 1,
+        Axis::Z => 2,
     }
+}
+
+fn set_axis(v: &mut Vec3, axis: Axis, value: f32) {
+    v[component(axis)] = value;
 }
 
 /// The offset's components on the axes the channels position.
@@ -102,12 +107,7 @@ fn position_axes(channels: &[Channel], offset: Vec3) -> Vec3 {
     let mut v = Vec3::ZERO;
     for c in channels {
         if let Channel::Position(axis) = c {
-            let o = match axis {
-                Axis::X => offset.x,
-                Axis::Y => offset.y,
-                Axis::Z => offset.z,
-            };
-            set_axis(&mut v, *axis, o);
+            set_axis(&mut v, *axis, offset[component(*axis)]);
         }
     }
     v
@@ -127,14 +127,7 @@ fn frame_pose(bvh: &BvhText, how: &[Translation], f: usize) -> RigPose {
             match c {
                 Channel::Rotation(axis) => rot *= axis.rotation(v.to_radians()),
                 Channel::Position(axis) => match how {
-                    Translation::Added => {
-                        let base = match axis {
-                            Axis::X => j.offset.x,
-                            Axis::Y => j.offset.y,
-                            Axis::Z => j.offset.z,
-                        };
-                        set_axis(&mut t, *axis, base + v);
-                    }
+                    Translation::Added => set_axis(&mut t, *axis, j.offset[component(*axis)] + v),
                     _ => set_axis(&mut t, *axis, v),
                 },
             }

@@ -55,7 +55,7 @@ pub struct LiveArgs {
     /// it: every frame is sent this much earlier, so the robot moves on the beat.
     #[arg(long, value_name = "MS", default_value_t = 0.0)]
     latency_ms: f64,
-    /// Leg mode of the retargeting.
+    /// Leg mode of the retargeting (see `pamd play --help`).
     #[arg(long, value_enum, default_value_t = LegMode::Stance)]
     legs: LegMode,
     /// Keep the model's timing: do not move each hop's speed minima onto the beats.
@@ -253,6 +253,7 @@ pub fn run_with(
     )?;
     let robot = crate::robot::load(&args.robot)
         .with_context(|| format!("loading robot '{}'", args.robot))?;
+    args.legs.check(&robot)?;
     let clock: Arc<dyn Clock> = Arc::new(SystemClock::new());
     let source = audio_source(
         args.input.as_deref(),

@@ -50,7 +50,9 @@ pub struct PlayArgs {
     /// CPU throttling dominates the jitter.
     #[arg(long)]
     realtime: bool,
-    /// Leg mode: stance keeps the feet planted; full follows the dancer's legs.
+    /// Leg mode: stance keeps the feet planted and bounces; balance follows the dancer's
+    /// weight shifts, bounce and foot lifts over the centre of mass; full copies the
+    /// dancer's legs (and falls on a real robot).
     #[arg(long, value_enum, default_value_t = LegMode::Stance)]
     legs: LegMode,
     /// Write what the servos were sent and where they were to this .npz.
@@ -183,6 +185,7 @@ pub fn retarget_file(args: &PlayArgs, robot: &Robot) -> anyhow::Result<RobotTraj
             args.file.display()
         );
     }
+    args.legs.check(robot)?;
     let retargeter = Retargeter::new(
         robot,
         Options {

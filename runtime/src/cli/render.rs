@@ -72,6 +72,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let motion = resample::to_fps(&motion, Fps::CONTRACT);
     let robot = crate::robot::load(&args.robot)
         .with_context(|| format!("loading robot '{}'", args.robot))?;
+    args.legs.check(&robot)?;
     let trajectory = Retargeter::new(
         &robot,
         Options {

@@ -11,6 +11,7 @@
 //! back 5°. So SMPL's T-pose reads as arms out at 90° with straight legs, and a robot's zero
 //! pose (limbs hanging) is SMPL's T-pose with the arms turned down.
 
+use super::balance::dancer::{self, Support};
 use crate::motion::fk::Globals;
 use glam::{Mat3, Quat, Vec3};
 
@@ -86,6 +87,8 @@ pub struct HumanFrame {
     pub hip_width: f32,
     /// Hip to knee plus knee to ankle, metres (left leg).
     pub leg_length: f32,
+    /// How the feet carry the weight, for balanced legs.
+    pub support: Support,
 }
 
 /// Yaw (+ turns left), pitch (+ bends forward), roll (+ leans left) of a rotation in SMPL
@@ -145,10 +148,13 @@ impl HumanFrame {
         // The pelvis's left axis flattened onto the floor: sway is measured across the heading.
         let left_axis = q[j::PELVIS] * Vec3::X;
         let left_flat = Vec3::new(left_axis.x, left_axis.y, 0.0).normalize_or(Vec3::X);
+        let heading = |l: &Limbs| l.foot.y.atan2(l.foot.x);
+        let support = dancer::support(g, [heading(&left), heading(&right)]);
         HumanFrame {
             left,
             right,
             trunk,
+            support,
             pelvis_height: p[j::PELVIS].z - ankles.z,
             pelvis_sway: (p[j::PELVIS] - ankles).dot(left_flat),
             hip_width: (p[j::L_HIP] - p[j::R_HIP]).length(),

@@ -12,6 +12,7 @@
 //! T-pose axes; so SMPL's T-pose retargets to arms out at 90° and straight legs.
 
 pub mod angles;
+pub mod balance;
 pub mod chains;
 pub mod clearance;
 pub mod human;
@@ -24,6 +25,7 @@ pub mod trajectory;
 use crate::motion::{Motion, fk};
 use crate::robot::{JointFunction, Robot};
 use angles::{BodyAngles, Leg, Trunk};
+use balance::BalanceLimits;
 use chains::{Side, level_foot, solve_arm, solve_arm_frontal, solve_leg};
 use human::{HumanFrame, Limbs};
 use stance::{StanceLimits, StanceReference, stance_legs};
@@ -37,8 +39,37 @@ pub enum LegMode {
     /// Feet stay planted; knees and hips bounce and sway within a stable range.
     #[default]
     Stance,
+    /// Legs follow the dancer's weight, bounce, foot lifts and hip turn with the centre of
+    /// mass kept over the feet (needs the robot file's `[mass]`).
+    Balance,
     /// Legs follow the dancer's limb directions (the robot may step, slide or fall).
     Full,
+}
+
+/// A leg mode the robot cannot do.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum LegModeError {
+    /// Balance needs link masses.
+    #[error(
+        "robot {robot}: --legs balance needs the robot file's [mass] table (link masses, see \
+         robots/op3.toml); use --legs stance"
+    )]
+    NoMasses {
+        /// The robot's name.
+        robot: String,
+    },
+}
+
+impl LegMode {
+    /// Whether `robot` can move its legs this way.
+    pub fn check(self, robot: &Robot) -> Result<(), LegModeError> {
+        match self {
+            LegMode::Balance if robot.masses.is_none() => Err(LegModeError::NoMasses {
+                robot: robot.name.clone(),
+            }),
+            _ => Ok(()),
+        }
+    }
 }
 
 /// Retargeting options.
@@ -48,6 +79,8 @@ pub struct Options {
     pub leg_mode: LegMode,
     /// Stance mode's range and gains.
     pub stance: StanceLimits,
+    /// Balance mode's range and gains.
+    pub balance: BalanceLimits,
 }
 
 /// The soft margin before each limit: 8% of the range, at most 6°.
@@ -129,7 +162,8 @@ impl<'r> Retargeter<'r> {
             }
         }
         let (left, right) = match self.options.leg_mode {
-            LegMode::Stance => {
+            // Balance starts from stance: a robot without masses keeps its stance legs.
+            LegMode::Stance | LegMode::Balance => {
                 let k = &self.robot.kinematics;
                 stance_legs(
                     human,
@@ -148,7 +182,17 @@ impl<'r> Retargeter<'r> {
         out.left_leg = left;
         out.right_leg = right;
         out.trunk = self.trunk(human);
-        clearance::clear_arms(self.robot, &mut out);
+        if let (LegMode::Balance, Some(masses)) = (self.options.leg_mode, &self.robot.masses) {
+            // The arms' clearance looks at the thighs, the legs' balance at the arms: stand
+            // the legs under the arms as retargeted, clear the arms, then stand them again.
+            let limits = &self.options.balance;
+            let plan = balance::plan(human, reference, limits, self.robot);
+            (out.left_leg, out.right_leg) = balance::legs(&plan, limits, self.robot, masses, &out);
+            clearance::clear_arms(self.robot, &mut out);
+            (out.left_leg, out.right_leg) = balance::legs(&plan, limits, self.robot, masses, &out);
+        } else {
+            clearance::clear_arms(self.robot, &mut out);
+        }
         out
     }
 

@@ -12,6 +12,8 @@ pub(crate) struct RobotFile {
     pub bus: BusSection,
     pub kinematics: KinematicsSection,
     pub envelope: Option<EnvelopeSection>,
+    pub mass: Option<MassSection>,
+    pub power: Option<PowerSection>,
     #[serde(rename = "joint", default)]
     pub joints: Vec<Spanned<JointEntry>>,
 }
@@ -87,6 +89,62 @@ impl EnvelopeSection {
             ("limb_radius_m", &self.limb_radius_m),
         ]
     }
+}
+
+/// `[mass]`: link masses in kilograms and where along each segment they sit (optional).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct MassSection {
+    pub torso_kg: Spanned<f32>,
+    pub torso_com_m: Spanned<Vec<f32>>,
+    pub upper_arm_kg: Spanned<f32>,
+    pub upper_arm_com: Spanned<f32>,
+    pub forearm_kg: Spanned<f32>,
+    pub forearm_com: Spanned<f32>,
+    pub hip_kg: Spanned<f32>,
+    pub thigh_kg: Spanned<f32>,
+    pub thigh_com: Spanned<f32>,
+    pub shank_kg: Spanned<f32>,
+    pub shank_com: Spanned<f32>,
+    pub foot_kg: Spanned<f32>,
+    #[serde(default)]
+    pub sources: Vec<String>,
+}
+
+impl MassSection {
+    /// Every mass with its key, in file order.
+    pub fn masses(&self) -> [(&'static str, &Spanned<f32>); 7] {
+        [
+            ("torso_kg", &self.torso_kg),
+            ("upper_arm_kg", &self.upper_arm_kg),
+            ("forearm_kg", &self.forearm_kg),
+            ("hip_kg", &self.hip_kg),
+            ("thigh_kg", &self.thigh_kg),
+            ("shank_kg", &self.shank_kg),
+            ("foot_kg", &self.foot_kg),
+        ]
+    }
+
+    /// Every fraction along a segment with its key, in file order.
+    pub fn fractions(&self) -> [(&'static str, &Spanned<f32>); 4] {
+        [
+            ("upper_arm_com", &self.upper_arm_com),
+            ("forearm_com", &self.forearm_com),
+            ("thigh_com", &self.thigh_com),
+            ("shank_com", &self.shank_com),
+        ]
+    }
+}
+
+/// `[power]`: the supply voltage and each servo model's stall torque there (optional).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct PowerSection {
+    pub supply_v: Spanned<f32>,
+    /// Servo model name to its stall torque at `supply_v`, N·m (datasheet).
+    pub stall_torque_nm: Spanned<std::collections::BTreeMap<String, f32>>,
+    #[serde(default)]
+    pub sources: Vec<String>,
 }
 
 /// One `[[joint]]`: a servo and the joint it drives.

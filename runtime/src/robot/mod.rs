@@ -37,6 +37,24 @@
 //! torso_back_m = 0.076
 //! limb_radius_m = 0.021
 //!
+//! [mass]                            # optional, see MassModel: what --legs balance needs
+//! torso_kg = 1.497                  # torso, head and pelvis
+//! torso_com_m = [-0.0125, 0.0, 0.1067]  # pelvis frame, zero pose
+//! upper_arm_kg = 0.1893             # each side; *_com = fraction along the segment
+//! upper_arm_com = 0.47
+//! forearm_kg = 0.0413
+//! forearm_com = 0.49
+//! hip_kg = 0.1907                   # at the hip joint
+//! thigh_kg = 0.1154
+//! thigh_com = 0.76
+//! shank_kg = 0.0402
+//! shank_com = 0.50
+//! foot_kg = 0.2482                  # at the ankle
+//!
+//! [power]                           # optional: what effort is judged against
+//! supply_v = 11.1
+//! stall_torque_nm = { "XM430-W350" = 3.8 }  # every joint's model, at supply_v
+//!
 //! [[joint]]                         # one per servo
 //! name = "r_knee"                   # free text, unique
 //! id = 13                           # servo id, unique, 0..=252
@@ -60,6 +78,7 @@ pub mod calibrate;
 mod error;
 mod file;
 pub mod function;
+pub mod mass;
 pub mod limits;
 pub mod link;
 mod shipped;
@@ -67,6 +86,7 @@ mod validate;
 
 pub use error::{Problem, Problems, RobotError};
 pub use function::{JointFunction, Side};
+pub use mass::MassModel;
 pub use shipped::shipped;
 
 use crate::bus::sim::SimBus;
@@ -260,6 +280,22 @@ pub struct Robot {
     pub kinematics: Kinematics,
     /// Every servo, in file order.
     pub joints: Vec<Joint>,
+    /// Link masses, where the robot file gives them: what balanced legs need.
+    pub masses: Option<MassModel>,
+    /// The supply and the servos' stall torque there, where the robot file gives them.
+    pub power: Option<Power>,
+}
+
+/// `[power]`: the robot's supply voltage and each servo model's stall torque at it, from
+/// the datasheets: what effort is judged against.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Power {
+    /// Supply voltage, volts.
+    pub supply_v: f32,
+    /// Stall torque per servo model name at `supply_v`, N·m.
+    pub stall_torque_nm: std::collections::BTreeMap<String, f32>,
+    /// Where the figures come from.
+    pub sources: Vec<String>,
 }
 
 impl Robot {

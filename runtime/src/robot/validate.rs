@@ -3,7 +3,7 @@
 
 use super::error::{Problem, Problems, RobotError};
 use super::file::{JointEntry, RobotFile};
-use super::{BodyEnvelope, Joint, JointFunction, Kinematics, Robot, baud};
+use super::{BodyEnvelope, Joint, JointFunction, Kinematics, MassModel, Power, Robot, baud};
 use crate::units::{Degrees, DegreesPerSecond, DegreesPerSecond2, Metres};
 use bridge::control_table::{self, MODELS, ServoModel};
 use bridge::{Protocol, ServoId};
@@ -144,6 +144,7 @@ pub(crate) fn validate(file: RobotFile, text: &str, origin: &str) -> Result<Robo
         torso_back: Metres(*e.torso_back_m.get_ref()),
         limb_radius: Metres(*e.limb_radius_m.get_ref()),
     });
+    let masses = file.mass.as_ref().and_then(|m| check_masses(&mut c, m));
     let k = &file.kinematics;
     let kinematics = Kinematics {
         shoulder_width: Metres(*k.shoulder_width_m.get_ref()),
@@ -223,15 +224,25 @@ pub(crate) fn validate(file: RobotFile, text: &str, origin: &str) -> Result<Robo
         }
     }
 
+    let power = file.power.as_ref().and_then(|p| check_power(&mut c, p, &joints));
+
     match (protocol, baud, c.problems.is_empty()) {
         (Some(protocol), Some(baud), true) => Ok(Robot {
             name,
             description: file.robot.description.trim().to_string(),
-            sources: file.robot.sources,
+            // The masses' sources join the robot's; the power's stay with it.
+            sources: file
+                .robot
+                .sources
+                .into_iter()
+                .chain(file.mass.into_iter().flat_map(|m| m.sources))
+                .collect(),
             protocol,
             baud,
             kinematics,
             joints,
+            masses,
+            power,
         }),
         _ => Err(RobotError::Invalid {
             file: origin.to_string(),
@@ -451,5 +462,105 @@ fn check_joint(c: &mut Collector<'_>, j: &JointEntry, protocol: Option<Protocol>
         max_accel: DegreesPerSecond2(accel),
         rest: Degrees(rest),
         safe: Degrees(safe),
+    })
+}
+
+/// Heaviest segment a servo humanoid plausibly has; heavier is a unit mistake (g for kg).
+const MAX_SEGMENT_KG: f32 = 100.0;
+
+fn check_masses(c: &mut Collector<'_>, m: &super::file::MassSection) -> Option<MassModel> {
+    let before = c.problems.len();
+    for (key, value) in m.masses() {
+        let v = *value.get_ref();
+        if !(v.is_finite() && v >= 0.0 && v <= MAX_SEGMENT_KG) {
+            let shown = c.shown(value);
+            c.push(
+                value,
+                None,
+                &format!("mass.{key}"),
+                format!("{shown} is not a mass in kg in [0, {MAX_SEGMENT_KG}]"),
+            );
+        }
+    }
+    if !(*m.torso_kg.get_ref() > 0.0) {
+        c.push(&m.torso_kg, None, "mass.torso_kg", "must be above 0".into());
+    }
+    for (key, value) in m.fractions() {
+        let v = *value.get_ref();
+        if !(0.0..=1.0).contains(&v) {
+            let shown = c.shown(value);
+            c.push(
+                value,
+                None,
+                &format!("mass.{key}"),
+                format!("{shown} is not a fraction of the segment in [0, 1]"),
+            );
+        }
+    }
+    let com = m.torso_com_m.get_ref();
+    if com.len() != 3 || com.iter().any(|v| !(v.is_finite() && v.abs() <= MAX_SEGMENT_M)) {
+        c.push(
+            &m.torso_com_m,
+            None,
+            "mass.torso_com_m",
+            format!("{com:?} is not a point [x, y, z] in metres within {MAX_SEGMENT_M} of the pelvis"),
+        );
+    }
+    (c.problems.len() == before).then(|| MassModel {
+        torso_kg: *m.torso_kg.get_ref(),
+        torso_com: Vec3::new(com[0], com[1], com[2]),
+        upper_arm_kg: *m.upper_arm_kg.get_ref(),
+        upper_arm_com: *m.upper_arm_com.get_ref(),
+        forearm_kg: *m.forearm_kg.get_ref(),
+        forearm_com: *m.forearm_com.get_ref(),
+        hip_kg: *m.hip_kg.get_ref(),
+        thigh_kg: *m.thigh_kg.get_ref(),
+        thigh_com: *m.thigh_com.get_ref(),
+        shank_kg: *m.shank_kg.get_ref(),
+        shank_com: *m.shank_com.get_ref(),
+        foot_kg: *m.foot_kg.get_ref(),
+    })
+}
+
+/// Highest supply voltage accepted; beyond it a value is surely not volts.
+const MAX_SUPPLY_V: f32 = 60.0;
+
+fn check_power(c: &mut Collector<'_>, p: &super::file::PowerSection, joints: &[Joint]) -> Option<Power> {
+    let before = c.problems.len();
+    let v = *p.supply_v.get_ref();
+    if !(v.is_finite() && v > 0.0 && v <= MAX_SUPPLY_V) {
+        let shown = c.shown(&p.supply_v);
+        c.push(
+            &p.supply_v,
+            None,
+            "power.supply_v",
+            format!("{shown} is not a voltage in (0, {MAX_SUPPLY_V}]"),
+        );
+    }
+    let stall = p.stall_torque_nm.get_ref();
+    for (model, &nm) in stall {
+        if !(nm.is_finite() && nm > 0.0) {
+            c.push(
+                &p.stall_torque_nm,
+                None,
+                "power.stall_torque_nm",
+                format!("{model}: {nm} is not a torque in N·m above 0"),
+            );
+        }
+    }
+    for joint in joints {
+        if !stall.contains_key(joint.model.name) {
+            c.push(
+                &p.stall_torque_nm,
+                Some(&joint.name),
+                "power.stall_torque_nm",
+                format!("gives no stall torque for servo model {}", joint.model.name),
+            );
+        }
+    }
+    (c.problems.len() == before).then(|| Power {
+        supply_v: v,
+        stall_torque_nm: stall.clone(),
+        sources: p.sources.clone(),
     })
 }

@@ -18,6 +18,8 @@ struct Body {
     quat: Quat,
     joint: Option<(String, Vec3)>,
     sites: Vec<(String, Vec3)>,
+    /// Mass (kg) and centre of mass in the body frame.
+    inertial: Option<(f32, Vec3)>,
 }
 
 #[derive(Debug)]
@@ -96,12 +98,19 @@ fn load_model(xml: &str) -> Model {
                     )
                 })
                 .collect();
+            let inertial = b.children().find(|n| n.has_tag_name("inertial")).map(|i| {
+                (
+                    i.attribute("mass").expect("inertial mass").parse().expect("mass"),
+                    i.attribute("pos").map(vec3).unwrap_or(Vec3::ZERO),
+                )
+            });
             out.push(Body {
                 parent,
                 pos: b.attribute("pos").map(vec3).unwrap_or(Vec3::ZERO),
                 quat,
                 joint,
                 sites,
+                inertial,
             });
             let me = out.len() - 1;
             walk(b, Some(me), out);
@@ -201,6 +210,46 @@ impl Op3 {
 }
 
 use JointFunction as F;
+
+/// The MJCF model's centre of mass for `pose`, in pamd's pelvis frame (the midpoint of the
+/// hip pitch axes, axes of the torso), and its total mass.
+fn mjcf_centre_of_mass(op3: &Op3, pose: &[(JointFunction, f32)]) -> (Vec3, f32) {
+    let poses = forward(&op3.model, &op3.mjcf(pose));
+    let (mut sum, mut mass) = (Vec3::ZERO, 0.0);
+    for (b, (p, r)) in op3.model.bodies.iter().zip(&poses) {
+        if let Some((m, at)) = b.inertial {
+            sum += m * (*p + *r * at);
+            mass += m;
+        }
+    }
+    let hips = 0.5 * (op3.frame(pose, "l_hip_pitch").0 + op3.frame(pose, "r_hip_pitch").0);
+    (sum / mass - hips, mass)
+}
+
+/// The robot file's `[mass]` table carries op3.xml's masses: the same total, and the same
+/// centre of mass (within 5 mm) standing, with the arms raised and with a leg bent and
+/// swung out, as pamd's own kinematics place the segments.
+#[test]
+fn the_mass_table_agrees_with_the_mjcf() {
+    let Some(op3) = Op3::load() else { return };
+    let masses = op3.robot.masses.expect("op3.toml has [mass]");
+    let poses: [&[(JointFunction, f32)]; 4] = [
+        &[],
+        &[(F::LShoulderPitch, 90.0), (F::RShoulderRoll, 80.0), (F::RElbow, 60.0)],
+        &[(F::LHipPitch, 40.0), (F::LKnee, 70.0), (F::LAnklePitch, 30.0)],
+        &[(F::LHipRoll, 15.0), (F::RHipRoll, -10.0), (F::RHipYaw, 20.0)],
+    ];
+    for pose in poses {
+        let (want, total) = mjcf_centre_of_mass(&op3, pose);
+        assert!((masses.total_kg() - total).abs() < 2e-3, "{} vs {total} kg", masses.total_kg());
+        let mut angles = pamd::retarget::angles::BodyAngles::default();
+        for (f, deg) in pose {
+            angles.set(*f, deg.to_radians());
+        }
+        let got = pamd::retarget::balance::centre_of_mass(&op3.robot, &masses, &angles);
+        assert!((got - want).length() < 0.005, "{pose:?}: pamd {got}, MJCF {want}");
+    }
+}
 
 #[test]
 fn every_joint_is_an_mjcf_joint_within_its_range() {

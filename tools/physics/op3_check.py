@@ -43,10 +43,18 @@ REPO = Path(__file__).resolve().parents[2]
 # there; any robot geom other than a foot touching the floor is a fall too (a hand or knee down).
 FALL_HEIGHT_M = 0.10
 FALL_TILT_DEG = 45.0
-# Torque limit the issue asks the effort to be judged against (the model's forcerange is also
-# +-5 N*m). The XM430-W350's stall torque is 4.1 N*m at 12 V (ROBOTIS e-manual).
+# The model's actuator force range, +-5 N*m. Effort is judged against each servo's datasheet
+# stall torque at the robot's supply voltage, from the robot file's [power] table (the
+# XM430-W350: 3.8 N*m at the OP3's 11.1 V): peak at most PEAK_SHARE of it, the mean over any
+# MEAN_WINDOW_S at most MEAN_SHARE (a servo cannot hold its stall torque for long).
 EFFORT_LIMIT_NM = 5.0
-STALL_TORQUE_NM = 4.1
+PEAK_SHARE = 0.8
+MEAN_SHARE = 1.0 / 3.0
+MEAN_WINDOW_S = 10.0
+# A saturated actuator for longer than this is a servo that cannot follow.
+SATURATION_HOLD_S = 0.1
+# A weight shift: at least this share of the vertical load on one sole.
+SHIFT_SHARE = 0.7
 # A foot "should be planted" while it carries at least this share of the body weight.
 PLANTED_LOAD_FRACTION = 0.10
 SETTLE_S = 1.0
@@ -76,6 +84,7 @@ class ServoMap:
     qpos_adr: np.ndarray
     direction: np.ndarray
     zero_offset: np.ndarray
+    stall_nm: np.ndarray
 
     def servo_rad(self, joint_rad: np.ndarray) -> np.ndarray:
         return self.direction * joint_rad + self.zero_offset
@@ -87,12 +96,16 @@ def load_robot(path: Path) -> dict[int, dict]:
     except (OSError, tomllib.TOMLDecodeError) as e:
         raise CheckError(f"{path}: cannot read the robot file: {e}") from e
     joints = {}
+    stall = doc.get("power", {}).get("stall_torque_nm", {})
     for j in doc.get("joint", []):
         try:
             joints[int(j["id"])] = {
                 "name": j["name"],
                 "direction": float(j["direction"]),
                 "zero_offset_rad": math.radians(float(j["zero_offset_deg"])),
+                # The datasheet's stall torque at the robot's supply; the model's own limit
+                # where the robot file gives none.
+                "stall_nm": float(stall.get(j.get("model"), EFFORT_LIMIT_NM)),
             }
         except KeyError as e:
             raise CheckError(f"{path}: joint {j.get('name', '?')} lacks field {e}") from e
@@ -102,7 +115,7 @@ def load_robot(path: Path) -> dict[int, dict]:
 def build_map(model, robot: dict[int, dict], ids: np.ndarray) -> ServoMap:
     import mujoco
 
-    names, act, adr, dirs, offs = [], [], [], [], []
+    names, act, adr, dirs, offs, stall = [], [], [], [], [], []
     for raw in ids:
         sid = int(round(float(raw)))
         if sid not in robot:
@@ -117,10 +130,11 @@ def build_map(model, robot: dict[int, dict], ids: np.ndarray) -> ServoMap:
         adr.append(model.jnt_qposadr[jid])
         dirs.append(j["direction"])
         offs.append(j["zero_offset_rad"])
+        stall.append(j["stall_nm"])
     if len(set(act)) != len(act):
         raise CheckError("two recorded servos map onto the same actuator")
     return ServoMap(
-        names, np.array(act), np.array(adr), np.array(dirs), np.array(offs)
+        names, np.array(act), np.array(adr), np.array(dirs), np.array(offs), np.array(stall)
     )
 
 
@@ -193,6 +207,14 @@ class Result:
     mean_effort_nm: float
     saturated_pct: float
     over_stall_pct: float
+    peak_stall_ratio: float
+    peak_stall_joint: str
+    mean10_stall_ratio: float
+    mean10_stall_joint: str
+    longest_saturation_s: float
+    weight_shift_bars_pct: float | None
+    max_load_share: float
+    physics: str
     self_collision_s: float
     self_collision_pairs: list[str] = field(default_factory=list)
     rest_collision_pairs: list[str] = field(default_factory=list)
@@ -217,6 +239,48 @@ def foot_lowest_z(model, data, geoms) -> float:
     return low
 
 
+@dataclass
+class Physics:
+    """A perturbation of the model: what a real robot and floor may differ by."""
+
+    mass_scale: float = 1.0
+    friction: float | None = None
+    latency_s: float = 0.0
+
+    def label(self) -> str:
+        parts = []
+        if self.mass_scale != 1.0:
+            parts.append(f"mass x{self.mass_scale:g}")
+        if self.friction is not None:
+            parts.append(f"friction {self.friction:g}")
+        if self.latency_s:
+            parts.append(f"+{self.latency_s * 1000:g} ms")
+        return ", ".join(parts) or "as shipped"
+
+
+def load_model(model_path: Path, physics: Physics):
+    """The MuJoCo model with `physics` applied: every link's mass and inertia scaled, and the
+    floor's and soles' sliding friction set (MuJoCo takes the larger of a contact's two)."""
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_path(str(model_path))
+    if physics.mass_scale != 1.0:
+        model.body_mass[:] *= physics.mass_scale
+        model.body_inertia[:] *= physics.mass_scale
+    if physics.friction is not None:
+        floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+        feet = [
+            g
+            for side in ("l", "r")
+            for g in body_geoms(
+                model, {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"{side}_ank_roll_link")}
+            )
+        ]
+        for g in [floor, *feet]:
+            model.geom_friction[g, 0] = physics.friction
+    return model
+
+
 def simulate(
     rec: Recording,
     smap: ServoMap,
@@ -225,10 +289,13 @@ def simulate(
     keep_series: bool = False,
     frames: list | None = None,
     frame_times: list[float] | None = None,
+    physics: Physics | None = None,
+    bar_s: float | None = None,
 ) -> Result:
     import mujoco
 
-    model = mujoco.MjModel.from_xml_path(str(model_path))
+    physics = physics or Physics()
+    model = load_model(model_path, physics)
     data = mujoco.MjData(model)
     dt = model.opt.timestep
     torso = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "body_link")
@@ -272,6 +339,10 @@ def simulate(
     effort_sum = 0.0
     saturated = 0
     over_stall = 0
+    joint_effort = np.zeros((steps, len(act_idx)), dtype=np.float32)
+    sat_run = 0
+    longest_sat = 0
+    load_share = np.full(steps, np.nan)
     self_steps = 0
     pairs: set[str] = set()
     dance_pairs: set[str] = set()
@@ -283,7 +354,8 @@ def simulate(
     next_frame = 0
     for k in range(steps):
         now = k * dt
-        while row + 1 < len(t) and t[row + 1] <= now + 1e-9:
+        # Extra command latency: each goal reaches the servo that much later.
+        while row + 1 < len(t) and t[row + 1] + physics.latency_s <= now + 1e-9:
             row += 1
         data.ctrl[act_idx] = rec.goal_servo[row]
         mujoco.mj_step(model, data)
@@ -291,8 +363,12 @@ def simulate(
         force = np.abs(data.actuator_force)
         np.maximum(peak, force, out=peak)
         effort_sum += float(force.mean())
-        saturated += bool(force.max() >= EFFORT_LIMIT_NM * 0.999)
-        over_stall += bool(force.max() > STALL_TORQUE_NM)
+        at_limit = bool(force.max() >= EFFORT_LIMIT_NM * 0.999)
+        saturated += at_limit
+        sat_run = sat_run + 1 if at_limit else 0
+        longest_sat = max(longest_sat, sat_run)
+        joint_effort[k] = force[act_idx]
+        over_stall += bool(np.any(force[act_idx] > smap.stall_nm))
 
         h = float(data.xpos[torso][2])
         zaxis = data.xmat[torso].reshape(3, 3)[:, 2]
@@ -332,6 +408,8 @@ def simulate(
             dance_pairs |= step_pairs
         pairs |= step_pairs
 
+        if load["l"] + load["r"] >= 0.5 * weight:
+            load_share[k] = load["l"] / (load["l"] + load["r"])
         for j, side in enumerate(("l", "r")):
             xy = data.xpos[feet[side]][:2].copy()
             if load[side] >= PLANTED_LOAD_FRACTION * weight:
@@ -365,6 +443,29 @@ def simulate(
             heights, tilts, slip = heights[: k + 1], tilts[: k + 1], slip[: k + 1]
             break
     n = len(heights)
+    joint_effort, load_share = joint_effort[:n], load_share[:n]
+    ratio_peak = joint_effort.max(axis=0, initial=0.0) / smap.stall_nm
+    # The mean effort over every window of MEAN_WINDOW_S (the whole run where shorter).
+    win = max(1, min(n, int(round(MEAN_WINDOW_S / dt))))
+    csum = np.vstack([np.zeros((1, joint_effort.shape[1])), np.cumsum(joint_effort, axis=0, dtype=float)])
+    window_mean = (csum[win:] - csum[:-win]) / win
+    ratio_mean = window_mean.max(axis=0, initial=0.0) / smap.stall_nm
+    dance_rows = np.searchsorted(t, np.arange(n) * dt - physics.latency_s, side="right") - 1
+    dancing = rec.phase[np.clip(dance_rows, 0, len(t) - 1)] == 1
+    shift_pct = None
+    if bar_s and dancing.any():
+        first = int(np.argmax(dancing))
+        last = n - int(np.argmax(dancing[::-1]))
+        per_bar = max(1, int(round(bar_s / dt)))
+        bars = hits = 0
+        for b in range(first, last - per_bar + 1, per_bar):
+            share = load_share[b : b + per_bar]
+            share = share[np.isfinite(share)]
+            bars += 1
+            hits += bool(share.size and max(share.max(), 1 - share.min()) >= SHIFT_SHARE)
+        shift_pct = 100.0 * hits / max(bars, 1)
+    finite_share = load_share[dancing & np.isfinite(load_share)]
+    max_share = float(np.max(np.maximum(finite_share, 1 - finite_share), initial=0.5))
     worst = int(np.argmax(peak[act_idx]))
     series = None
     if keep_series:
@@ -393,6 +494,14 @@ def simulate(
         mean_effort_nm=effort_sum / max(n, 1),
         saturated_pct=100.0 * saturated / max(n, 1),
         over_stall_pct=100.0 * over_stall / max(n, 1),
+        peak_stall_ratio=float(ratio_peak.max(initial=0.0)),
+        peak_stall_joint=smap.names[int(np.argmax(ratio_peak))],
+        mean10_stall_ratio=float(ratio_mean.max(initial=0.0)),
+        mean10_stall_joint=smap.names[int(np.argmax(ratio_mean))],
+        longest_saturation_s=longest_sat * dt,
+        weight_shift_bars_pct=shift_pct,
+        max_load_share=max_share,
+        physics=physics.label(),
         self_collision_s=self_steps * dt,
         self_collision_pairs=sorted(dance_pairs),
         rest_collision_pairs=sorted(pairs - dance_pairs),
@@ -400,7 +509,26 @@ def simulate(
     )
 
 
-def check_file(path: Path, args, keep_series=False) -> Result:
+def physics_of(args) -> Physics:
+    return Physics(
+        mass_scale=args.mass_scale,
+        friction=args.friction,
+        latency_s=args.latency_ms / 1000.0,
+    )
+
+
+# The perturbations --perturb runs every recording under besides the model as shipped: link
+# masses +-10%, floor friction 0.5 and 1.0, 20 ms more command latency.
+PERTURBATIONS = [
+    Physics(mass_scale=0.9),
+    Physics(mass_scale=1.1),
+    Physics(friction=0.5),
+    Physics(friction=1.0),
+    Physics(latency_s=0.020),
+]
+
+
+def check_file(path: Path, args, keep_series=False, physics: Physics | None = None) -> Result:
     import mujoco
 
     robot = load_robot(Path(args.robot))
@@ -409,22 +537,35 @@ def check_file(path: Path, args, keep_series=False) -> Result:
         raise CheckError(f"{model_path}: no MuJoCo model there (set --model or PAMD_SHARED)")
     model = mujoco.MjModel.from_xml_path(str(model_path))
     rec, smap = load_recording(path, robot, model)
-    return simulate(rec, smap, model_path, args.seconds, keep_series=keep_series)
+    bar_s = getattr(args, "bars", {}).get(str(path), args.bar_s)
+    return simulate(
+        rec,
+        smap,
+        model_path,
+        args.seconds,
+        keep_series=keep_series,
+        physics=physics or physics_of(args),
+        bar_s=bar_s,
+    )
 
 
 HEADER = (
-    f"{'file':<28} {'s':>6} {'fell':>5} {'at s':>6} {'min h m':>7} {'tilt°':>5} "
-    f"{'slip cm':>7} {'peak N·m':>8} {'(joint)':<12} {'mean N·m':>8} {'sat%':>5} {'self s':>6}"
+    f"{'file':<28} {'physics':<14} {'s':>6} {'fell':>5} {'at s':>6} {'min h m':>7} {'tilt°':>5} "
+    f"{'slip cm':>7} {'peak N·m':>8} {'peak/stall':>10} {'(joint)':<12} {'10s/stall':>9} "
+    f"{'(joint)':<12} {'sat s':>5} {'shift%':>6} {'self s':>6}"
 )
 
 
 def row(r: Result) -> str:
     at = f"{r.fall_time_s:6.1f}" if r.fall_time_s is not None else "     -"
+    shift = f"{r.weight_shift_bars_pct:6.0f}" if r.weight_shift_bars_pct is not None else "     -"
     return (
-        f"{Path(r.file).stem[:28]:<28} {r.seconds:6.1f} {'FELL' if r.fell else 'no':>5} {at} "
+        f"{Path(r.file).stem[:28]:<28} {r.physics[:14]:<14} {r.seconds:6.1f} "
+        f"{'FELL' if r.fell else 'no':>5} {at} "
         f"{r.min_height_m:7.3f} {r.max_tilt_deg:5.1f} {r.max_slip_cm:7.2f} "
-        f"{r.peak_effort_nm:8.2f} {r.peak_effort_joint:<12} {r.mean_effort_nm:8.3f} "
-        f"{r.saturated_pct:5.1f} {r.self_collision_s:6.2f}"
+        f"{r.peak_effort_nm:8.2f} {r.peak_stall_ratio:10.2f} {r.peak_stall_joint:<12} "
+        f"{r.mean10_stall_ratio:9.2f} {r.mean10_stall_joint:<12} {r.longest_saturation_s:5.2f} "
+        f"{shift} {r.self_collision_s:6.2f}"
     )
 
 
@@ -440,18 +581,29 @@ def print_table(results: list[Result], out=sys.stdout) -> None:
             if falls
             else ""
         )
+        + f"; tilt max {max((r.max_tilt_deg for r in results), default=0):.1f}°"
         + f"; slip max {max((r.max_slip_cm for r in results), default=0):.2f} cm; "
-        f"peak effort {max((r.peak_effort_nm for r in results), default=0):.2f} of "
-        f"{EFFORT_LIMIT_NM} N·m; self-collision while dancing in "
-        f"{sum(r.self_collision_s > 0 for r in results)} files",
+        f"peak effort {max((r.peak_stall_ratio for r in results), default=0):.2f} of stall "
+        f"(at most {PEAK_SHARE:.2f}), 10 s mean {max((r.mean10_stall_ratio for r in results), default=0):.2f} "
+        f"(at most {MEAN_SHARE:.2f}); saturated at most "
+        f"{max((r.longest_saturation_s for r in results), default=0):.2f} s "
+        f"(at most {SATURATION_HOLD_S}); self-collision while dancing in "
+        f"{sum(r.self_collision_s > 0 for r in results)} recordings",
         file=out,
     )
+    shifts = [r.weight_shift_bars_pct for r in results if r.weight_shift_bars_pct is not None]
+    if shifts:
+        print(
+            f"bars with a weight shift (>= {SHIFT_SHARE:.0%} of the load on one sole): "
+            f"min {min(shifts):.0f}%, mean {sum(shifts) / len(shifts):.0f}%",
+            file=out,
+        )
 
 
 def _check_one(job):
-    path, ns = job
+    path, ns, physics = job
     try:
-        return check_file(Path(path), ns)
+        return check_file(Path(path), ns, physics=physics)
     except CheckError as e:
         return e
 
@@ -459,7 +611,8 @@ def _check_one(job):
 def run_many(paths: list[str], args) -> list[Result]:
     from concurrent.futures import ProcessPoolExecutor
 
-    jobs = [(p, args) for p in paths]
+    variants = [physics_of(args)] + (PERTURBATIONS if args.perturb else [])
+    jobs = [(p, args, v) for p in paths for v in variants]
     if args.jobs > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(args.jobs) as ex:
             out = list(ex.map(_check_one, jobs))
@@ -624,6 +777,14 @@ def main(argv=None) -> int:
     ap.add_argument("--seconds", type=float, help="check only the first SECONDS")
     ap.add_argument("--jobs", type=int, default=1, help="recordings checked in parallel")
     ap.add_argument("--json", action="store_true", help="one JSON object per recording on stdout")
+    ap.add_argument("--mass-scale", type=float, default=1.0, help="scale every link's mass and inertia")
+    ap.add_argument("--friction", type=float, help="floor and sole sliding friction (op3.xml: 1.0 floor)")
+    ap.add_argument("--latency-ms", type=float, default=0.0, help="extra command latency, ms")
+    ap.add_argument(
+        "--perturb", action="store_true",
+        help="also check every recording with masses +-10%%, friction 0.5 and 1.0, +20 ms latency",
+    )
+    ap.add_argument("--bar-s", type=float, help="bar length, s: report the bars with a weight shift")
     sub = ap.add_subparsers(dest="cmd", required=True)
     c = sub.add_parser("check", help="check one recording")
     c.add_argument("recording")
@@ -635,11 +796,11 @@ def main(argv=None) -> int:
     pr = sub.add_parser("play-report", help="record dances with pamd, then report")
     pr.add_argument("dances", nargs="+")
     pr.add_argument("--pamd", default=str(REPO / "target/release/pamd"))
-    pr.add_argument("--legs", default="stance", choices=["stance", "full"])
+    pr.add_argument("--legs", default="stance", choices=["stance", "balance", "full"])
     pr.add_argument("--keep", help="folder to keep the recordings in")
     mr = sub.add_parser("mma-report", help="render mma grooves, generate, play, report")
     mr.add_argument("--pamd", default=str(REPO / "target/release/pamd"))
-    mr.add_argument("--legs", default="stance", choices=["stance", "full"])
+    mr.add_argument("--legs", default="stance", choices=["stance", "balance", "full"])
     mr.add_argument("--keep", help="folder to keep grooves, dances and recordings in")
     mr.add_argument("--reuse", action="store_true", help="with --keep: reuse dances generated before")
     mr.add_argument("--seconds-of-music", type=float, default=30.0, help="length of each groove")
@@ -665,8 +826,16 @@ def main(argv=None) -> int:
                 folder.mkdir(parents=True, exist_ok=True)
                 dances = mma_dances(args, folder) if args.cmd == "mma-report" else args.dances
                 recs = record(dances, args, folder, "op3" if shipped else args.robot)
+                # A groove's bars are known from its tempo.
+                bars = {
+                    r: 240.0 / bpm
+                    for r, (_, bpm) in zip(recs, MMA_GROOVES)
+                    if args.cmd == "mma-report"
+                }
                 # --seconds shortened the dances; each recording is checked whole.
-                results = run_many(recs, argparse.Namespace(**{**vars(args), "seconds": None}))
+                results = run_many(
+                    recs, argparse.Namespace(**{**vars(args), "seconds": None, "bars": bars})
+                )
     except CheckError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -27,6 +27,7 @@ use crate::motion::{Pose, fk};
 use crate::retarget::human::HumanFrame;
 use crate::retarget::robot_fk::{MOVING_POINTS, moving_points};
 use crate::retarget::stance::{StanceHistory, StanceReference};
+use crate::retarget::balance::BalanceState;
 use crate::retarget::{LegMode, Options, Retargeter};
 use crate::retime::{BeatSync, Synced};
 use crate::rhythm::Bpm;
@@ -133,6 +134,8 @@ pub struct HopMaker {
     keep: Vec<Pose>,
     /// The frames played, for the stance reference.
     stance: StanceHistory,
+    /// Balanced legs' state after the frames played.
+    balance: BalanceState,
     /// The output loop's rate limiters after the frames sent, for sync on the robot.
     loop_model: LoopModel,
     /// The last [`FIT_CONTEXT`] frames of servo angles sent, frames × joints.
@@ -179,6 +182,7 @@ impl HopMaker {
             ease_seams: config.ease_seams,
             keep: Vec::new(),
             stance: StanceHistory::new(STANCE_HISTORY_FRAMES),
+            balance: BalanceState::new(FRAME_RATE),
             sent: Vec::new(),
             aimed: Vec::new(),
             seams: Vec::new(),
@@ -355,17 +359,25 @@ impl HopMaker {
         }
         let reference = self.stance.reference();
         let retargeter = self.retargeter();
-        retargeter.limited_frames(&fresh_humans, &reference, angles);
+        let mut balance = self.balance;
+        retargeter.limited_frames(&fresh_humans, &reference, &mut balance, angles);
         // The frames after the last one shown, which the next hop starts with, let the fit
         // see where the dance goes.
         let mut ahead = Vec::new();
-        retargeter.limited_frames(&humans_of(&window_poses[unshown..]), &reference, &mut ahead);
+        let mut ahead_balance = balance;
+        retargeter.limited_frames(
+            &humans_of(&window_poses[unshown..]),
+            &reference,
+            &mut ahead_balance,
+            &mut ahead,
+        );
         self.fit_rates(angles, &ahead);
         let joints = self.robot.joints.len();
         self.sent.extend_from_slice(angles);
         let stale = self.sent.len().saturating_sub(FIT_CONTEXT * joints);
         self.sent.drain(..stale);
         self.loop_model.send(angles);
+        self.balance = balance;
         poses.extend_from_slice(&fresh);
         self.next += 1;
         Ok(report)
@@ -422,8 +434,9 @@ impl HopMaker {
             self.stance.reference()
         };
         let mut angles = Vec::new();
+        let mut balance = self.balance;
         self.retargeter()
-            .limited_frames(&humans, &reference, &mut angles);
+            .limited_frames(&humans, &reference, &mut balance, &mut angles);
         let joints = self.robot.joints.len();
         let unsent = unsent.min(humans.len()) * joints;
         self.fit_rates(&mut angles[unsent..], &[]);

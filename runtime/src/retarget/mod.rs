@@ -3,9 +3,11 @@
 //! Per frame ([`Retargeter::frame`]): forward kinematics of the dancer, limb directions in
 //! the chest and pelvis frames ([`human`]), then each limb chain solved onto the robot's
 //! joint axes ([`chains`]), with the legs either following the dancer ([`LegMode::Full`]) or
-//! bouncing and swaying on planted feet ([`LegMode::Stance`], [`stance`]), and the arms
+//! bouncing and swaying on planted feet ([`LegMode::Stance`], [`stance`]) or balanced over
+//! them ([`LegMode::Balance`], [`balance`]), and the arms
 //! kept off the body where the robot file gives its envelope ([`clearance`]). Per motion
-//! ([`Retargeter::motion`]): soft limits and rate fitting per joint ([`limits`]).
+//! ([`Retargeter::motion`]): joints the pose holds past a limit re-centred ([`recentre`]),
+//! then soft limits and rate fitting per joint ([`limits`]).
 //!
 //! Rest-pose correction: angles are measured against a limb hanging straight down, which is
 //! every robot's zero pose, from bone directions that [`human`] takes along SMPL's ideal
@@ -18,6 +20,7 @@ pub mod clearance;
 pub mod human;
 #[cfg(feature = "lab")]
 pub mod measures;
+pub mod recentre;
 pub mod robot_fk;
 pub mod stance;
 pub mod trajectory;
@@ -25,7 +28,7 @@ pub mod trajectory;
 use crate::motion::{Motion, fk};
 use crate::robot::{JointFunction, Robot};
 use angles::{BodyAngles, Leg, Trunk};
-use balance::BalanceLimits;
+use balance::{BalanceLimits, BalanceState};
 use chains::{Side, level_foot, solve_arm, solve_arm_frontal, solve_leg};
 use human::{HumanFrame, Limbs};
 use stance::{StanceLimits, StanceReference, stance_legs};
@@ -83,6 +86,25 @@ pub struct Options {
     pub balance: BalanceLimits,
 }
 
+fn is_leg(f: JointFunction) -> bool {
+    use JointFunction as F;
+    matches!(
+        f,
+        F::LHipYaw
+            | F::LHipRoll
+            | F::LHipPitch
+            | F::LKnee
+            | F::LAnklePitch
+            | F::LAnkleRoll
+            | F::RHipYaw
+            | F::RHipRoll
+            | F::RHipPitch
+            | F::RKnee
+            | F::RAnklePitch
+            | F::RAnkleRoll
+    )
+}
+
 /// The soft margin before each limit: 8% of the range, at most 6°.
 fn soft_margin(min: f32, max: f32) -> f32 {
     (0.08 * (max - min)).min(6f32.to_radians())
@@ -138,8 +160,20 @@ impl<'r> Retargeter<'r> {
         self.robot
     }
 
-    /// Joint angles for one dancer frame, before limits.
+    /// Joint angles for one dancer frame, before limits; balance mode places the legs as
+    /// that frame alone asks (see [`Self::frame_in`]).
     pub fn frame(&self, human: &HumanFrame, reference: &StanceReference) -> BodyAngles {
+        self.frame_in(human, reference, None)
+    }
+
+    /// Joint angles for one dancer frame, before limits: in balance mode, the next frame
+    /// after `balance` (which it advances), or as this frame alone asks without it.
+    pub fn frame_in(
+        &self,
+        human: &HumanFrame,
+        reference: &StanceReference,
+        balance: Option<&mut BalanceState>,
+    ) -> BodyAngles {
         let mut out = BodyAngles::default();
         for (i, side) in [Side::Left, Side::Right].into_iter().enumerate() {
             let limbs: &Limbs = if i == 0 { &human.left } else { &human.right };
@@ -186,7 +220,10 @@ impl<'r> Retargeter<'r> {
             // The arms' clearance looks at the thighs, the legs' balance at the arms: stand
             // the legs under the arms as retargeted, clear the arms, then stand them again.
             let limits = &self.options.balance;
-            let plan = balance::plan(human, reference, limits, self.robot);
+            let mut plan = balance::plan(human, reference, limits, self.robot);
+            if let Some(state) = balance {
+                plan = state.step(&plan, limits, 0.5 * self.robot.kinematics.hip_width.0);
+            }
             (out.left_leg, out.right_leg) = balance::legs(&plan, limits, self.robot, masses, &out);
             clearance::clear_arms(self.robot, &mut out);
             (out.left_leg, out.right_leg) = balance::legs(&plan, limits, self.robot, masses, &out);
@@ -237,26 +274,34 @@ impl<'r> Retargeter<'r> {
     /// One frame's servo angles (radians, the robot's joint order) inside the soft limits:
     /// the streaming form of [`Retargeter::motion`], without rate fitting (which needs the
     /// whole motion; the output loop's rate limiters bound speed instead).
-    pub fn limited_frame(&self, human: &HumanFrame, reference: &StanceReference, out: &mut [f32]) {
-        let angles = self.frame(human, reference);
+    pub fn limited_frame(
+        &self,
+        human: &HumanFrame,
+        reference: &StanceReference,
+        balance: &mut BalanceState,
+        out: &mut [f32],
+    ) {
+        let angles = self.frame_in(human, reference, Some(balance));
         for (o, joint) in out.iter_mut().zip(&self.robot.joints) {
             let (min, max) = joint.limits_radians();
             *o = limits::soft_clamp(angles.get(joint.function), min, max, soft_margin(min, max));
         }
     }
 
-    /// [`Self::limited_frame`] of every one of `humans` into `out`, frames × joints.
+    /// [`Self::limited_frame`] of every one of `humans` into `out`, frames × joints, with
+    /// `balance` carried through them.
     pub fn limited_frames(
         &self,
         humans: &[HumanFrame],
         reference: &StanceReference,
+        balance: &mut BalanceState,
         out: &mut Vec<f32>,
     ) {
         let joints = self.robot.joints.len();
         out.clear();
         out.resize(humans.len() * joints, 0.0);
         for (human, frame) in humans.iter().zip(out.chunks_mut(joints)) {
-            self.limited_frame(human, reference, frame);
+            self.limited_frame(human, reference, balance, frame);
         }
     }
 
@@ -346,8 +391,9 @@ impl<'r> Retargeter<'r> {
         let reference = StanceReference::from_frames(&humans);
         let joints = &self.robot.joints;
         let mut columns: Vec<Vec<f32>> = vec![Vec::with_capacity(humans.len()); joints.len()];
+        let mut balance = BalanceState::new(motion.fps.get());
         for h in &humans {
-            let angles = self.frame(h, &reference);
+            let angles = self.frame_in(h, &reference, Some(&mut balance));
             for (col, joint) in columns.iter_mut().zip(joints) {
                 col.push(angles.get(joint.function));
             }
@@ -355,6 +401,11 @@ impl<'r> Retargeter<'r> {
         for (col, joint) in columns.iter_mut().zip(joints) {
             let (min, max) = joint.limits_radians();
             let margin = soft_margin(min, max);
+            // The legs are placed inside their range by their mode (and balance would not
+            // survive a shift); every other joint held past a limit is re-centred.
+            if !is_leg(joint.function) {
+                recentre::recentre(col, min, max, margin, motion.fps.get());
+            }
             for v in col.iter_mut() {
                 *v = limits::soft_clamp(*v, min, max, margin);
             }

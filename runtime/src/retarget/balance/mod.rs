@@ -9,11 +9,12 @@
 //! while the centre of mass is over the other one. The pelvis is placed so that the centre of
 //! mass lands there: the legs move the centre as they move, so the placement is iterated.
 //!
-//! The plan is quasi-static: how fast the weight may move is left to the joints' rate
-//! limits, which the dancer's own weight shifts (a second or so) stay well inside.
+//! Each frame's plan is quasi-static; [`state`] carries it through time, so that the
+//! weight moves with a bounded acceleration and a foot lifts only over the other.
 
 pub mod dancer;
 pub mod leg_ik;
+pub mod state;
 
 use super::angles::{BodyAngles, Leg};
 use super::chains::Side;
@@ -23,6 +24,7 @@ use super::stance::StanceReference;
 use crate::robot::{MassModel, Robot};
 use glam::{Mat3, Vec3};
 use leg_ik::{flat_foot_leg, leg_span};
+pub use state::BalanceState;
 
 /// How far balance mode may bend, shift and lift, and how strongly it follows the dancer.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -39,19 +41,24 @@ pub struct BalanceLimits {
     pub max_lift_fraction: f32,
     /// Robot lift per unit of dancer lift, both as fractions of leg length.
     pub lift_gain: f32,
+    /// Robot pelvis turn per unit of the dancer's.
+    pub twist_gain: f32,
     /// Largest turn of the pelvis over the planted feet, radians.
     pub max_twist: f32,
 }
 
+/// The defaults come from `legs_report` and the physics check over the 61 dance-with-melody
+/// files (docs/results.md, "Balanced legs"): the most motion that kept every file upright.
 impl Default for BalanceLimits {
     fn default() -> Self {
         BalanceLimits {
-            knee_standing: 10f32.to_radians(),
-            knee_deepest: 50f32.to_radians(),
-            bounce_gain: 1.0,
+            knee_standing: 12f32.to_radians(),
+            knee_deepest: 55f32.to_radians(),
+            bounce_gain: 1.5,
             com_margin: 0.008,
             max_lift_fraction: 0.15,
-            lift_gain: 1.0,
+            lift_gain: 1.5,
+            twist_gain: 1.5,
             max_twist: 20f32.to_radians(),
         }
     }
@@ -91,14 +98,17 @@ pub fn plan(
     let (thigh, shank, half) = (k.thigh.0, k.shank.0, 0.5 * k.hip_width.0);
     let s = &human.support;
     let leg = human.leg_length.max(0.1);
-    let tallest = leg_span(thigh, shank, limits.knee_standing);
-    let lowest = leg_span(thigh, shank, limits.knee_deepest);
+    // Standing tallest, a hip shifted over its foot by up to half the hip width (the most
+    // a full weight shift asks) still reaches the floor: the shift never lowers the pelvis.
+    let reach = leg_span(thigh, shank, limits.knee_standing);
+    let tallest = (reach * reach - half * half).max(0.0).sqrt();
+    let lowest = leg_span(thigh, shank, limits.knee_deepest).min(tallest);
     let bounce =
         ((reference.standing_height - s.pelvis_over_floor) / leg).max(0.0) * limits.bounce_gain;
     let height = (tallest - bounce * (thigh + shank)).clamp(lowest, tallest);
 
-    let reach = (half - limits.com_margin).max(0.0);
-    let com_target_y = ((s.weight_left - 0.5) * 2.0 * half).clamp(-reach, reach);
+    let most = (half - limits.com_margin).max(0.0);
+    let com_target_y = ((s.weight_left - 0.5) * 2.0 * half).clamp(-most, most);
     let max_lift = limits.max_lift_fraction * (thigh + shank);
     let lift = [Side::Left, Side::Right].map(|side| {
         let i = usize::from(side == Side::Right);
@@ -115,7 +125,7 @@ pub fn plan(
     BalancePlan {
         com_target_y,
         lift,
-        twist: s.twist.clamp(-limits.max_twist, limits.max_twist),
+        twist: (s.twist * limits.twist_gain).clamp(-limits.max_twist, limits.max_twist),
         height,
     }
 }

@@ -75,6 +75,7 @@ fn check(python: &Path, model: &Path, recording: &Path) -> (serde_json::Value, i
         .arg("--model")
         .arg(model)
         .arg("--json")
+        .args(["--bar-s", "2"])
         .arg("check")
         .arg(recording)
         .output()
@@ -178,6 +179,43 @@ fn bvh_captures_of_other_rigs_stay_up() {
         &gltf.join("cesium_man.gltf"),
         "cesium_man",
         &["--skeleton-map".as_ref(), map.as_os_str()],
+    );
+}
+
+/// Balanced legs move the weight from sole to sole and keep the OP3 up: on the first 20 s of
+/// a cha-cha, one sole carries at least 70% of the load in more 2 s spans than stance's sway
+/// makes it, and a foot that carries weight slips less than a centimetre.
+#[test]
+fn balanced_legs_shift_the_weight_and_stay_up() {
+    let test = "physics_op3 balanced_legs_shift_the_weight_and_stay_up";
+    let (Some(python), Some(dances), Some(model)) = (
+        python(test),
+        common::dance_with_melody(test),
+        common::shared_data("data/robots/robotis_op3/scene.xml", test),
+    ) else {
+        return;
+    };
+    let dance = dances.join("DANCE_C_2.npz");
+    let shifts = |legs: &str| {
+        let r = play_and_check(
+            &python,
+            &model,
+            &dance,
+            &format!("C_2_{legs}"),
+            &[
+                "--seconds".as_ref(),
+                SECONDS.as_ref(),
+                "--legs".as_ref(),
+                legs.as_ref(),
+            ],
+        );
+        assert!(r["max_slip_cm"].as_f64().unwrap() < 1.0, "{legs}: {r}");
+        r["weight_shift_bars_pct"].as_f64().unwrap()
+    };
+    let (stance, balance) = (shifts("stance"), shifts("balance"));
+    assert!(
+        balance >= 50.0 && balance > stance,
+        "stance {stance}%, balance {balance}%"
     );
 }
 

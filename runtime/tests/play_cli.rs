@@ -148,6 +148,28 @@ fn plays_over_a_pty_on_each_protocol() {
     }
 }
 
+/// Balanced legs need link masses: a robot file without them is refused by name, before
+/// anything moves.
+#[test]
+fn balance_legs_without_masses_are_refused() {
+    let dance = dance_file();
+    let (ok, _, err) = run(&[
+        "play",
+        dance.to_str().unwrap(),
+        "--robot",
+        "sts3215_humanoid",
+        "--sim",
+        "--fast",
+        "--legs",
+        "balance",
+    ]);
+    assert!(!ok);
+    assert!(
+        err.contains("sts3215_humanoid") && err.contains("[mass]"),
+        "{err}"
+    );
+}
+
 #[test]
 fn ctrl_c_eases_to_rest_and_turns_torque_off() {
     let dance = dance_file();

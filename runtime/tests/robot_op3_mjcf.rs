@@ -100,7 +100,10 @@ fn load_model(xml: &str) -> Model {
                 .collect();
             let inertial = b.children().find(|n| n.has_tag_name("inertial")).map(|i| {
                 (
-                    i.attribute("mass").expect("inertial mass").parse().expect("mass"),
+                    i.attribute("mass")
+                        .expect("inertial mass")
+                        .parse()
+                        .expect("mass"),
                     i.attribute("pos").map(vec3).unwrap_or(Vec3::ZERO),
                 )
             });
@@ -235,19 +238,38 @@ fn the_mass_table_agrees_with_the_mjcf() {
     let masses = op3.robot.masses.expect("op3.toml has [mass]");
     let poses: [&[(JointFunction, f32)]; 4] = [
         &[],
-        &[(F::LShoulderPitch, 90.0), (F::RShoulderRoll, 80.0), (F::RElbow, 60.0)],
-        &[(F::LHipPitch, 40.0), (F::LKnee, 70.0), (F::LAnklePitch, 30.0)],
-        &[(F::LHipRoll, 15.0), (F::RHipRoll, -10.0), (F::RHipYaw, 20.0)],
+        &[
+            (F::LShoulderPitch, 90.0),
+            (F::RShoulderRoll, 80.0),
+            (F::RElbow, 60.0),
+        ],
+        &[
+            (F::LHipPitch, 40.0),
+            (F::LKnee, 70.0),
+            (F::LAnklePitch, 30.0),
+        ],
+        &[
+            (F::LHipRoll, 15.0),
+            (F::RHipRoll, -10.0),
+            (F::RHipYaw, 20.0),
+        ],
     ];
     for pose in poses {
         let (want, total) = mjcf_centre_of_mass(&op3, pose);
-        assert!((masses.total_kg() - total).abs() < 2e-3, "{} vs {total} kg", masses.total_kg());
+        assert!(
+            (masses.total_kg() - total).abs() < 2e-3,
+            "{} vs {total} kg",
+            masses.total_kg()
+        );
         let mut angles = pamd::retarget::angles::BodyAngles::default();
         for (f, deg) in pose {
             angles.set(*f, deg.to_radians());
         }
         let got = pamd::retarget::balance::centre_of_mass(&op3.robot, &masses, &angles);
-        assert!((got - want).length() < 0.005, "{pose:?}: pamd {got}, MJCF {want}");
+        assert!(
+            (got - want).length() < 0.005,
+            "{pose:?}: pamd {got}, MJCF {want}"
+        );
     }
 }
 

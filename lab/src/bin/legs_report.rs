@@ -49,7 +49,11 @@ fn group(f: JointFunction) -> Group {
 fn std(col: &[f32]) -> f64 {
     let n = col.len().max(1) as f64;
     let mean = col.iter().map(|&v| f64::from(v)).sum::<f64>() / n;
-    (col.iter().map(|&v| (f64::from(v) - mean).powi(2)).sum::<f64>() / n).sqrt()
+    (col.iter()
+        .map(|&v| (f64::from(v) - mean).powi(2))
+        .sum::<f64>()
+        / n)
+        .sqrt()
 }
 
 fn correlation(a: &[f32], b: &[f32]) -> f64 {
@@ -71,7 +75,11 @@ fn correlation(a: &[f32], b: &[f32]) -> f64 {
 }
 
 /// Write `trajectory` as the recording `pamd play --record` makes of its dance phase.
-fn write_recording(path: &std::path::Path, robot: &Robot, trajectory: &pamd::retarget::RobotTrajectory) -> anyhow::Result<()> {
+fn write_recording(
+    path: &std::path::Path,
+    robot: &Robot,
+    trajectory: &pamd::retarget::RobotTrajectory,
+) -> anyhow::Result<()> {
     use pamd::motion::io::npz::{Member, write};
     const RATE: f64 = 100.0;
     let joints = robot.joints.len();
@@ -91,7 +99,11 @@ fn write_recording(path: &std::path::Path, robot: &Robot, trajectory: &pamd::ret
     }
     let n = t.len();
     let ids: Vec<f32> = robot.joints.iter().map(|j| f32::from(j.id.0)).collect();
-    let names: Vec<String> = robot.joints.iter().map(|j| format!("{:?}", j.name)).collect();
+    let names: Vec<String> = robot
+        .joints
+        .iter()
+        .map(|j| format!("{:?}", j.name))
+        .collect();
     let meta = format!(
         "{{\"robot\":{:?},\"joints\":[{}],\"rate_hz\":{RATE},\"source\":\"legs_report\"}}",
         robot.name,
@@ -154,6 +166,9 @@ fn balance_limits(spec: &str) -> anyhow::Result<BalanceLimits> {
             "knee_deepest" => b.knee_deepest = v.to_radians(),
             "bounce_gain" => b.bounce_gain = v,
             "com_margin" => b.com_margin = v,
+            "com_omega" => b.com_omega = v,
+            "fore_aft_gain" => b.fore_aft_gain = v,
+            "com_max_accel" => b.com_max_accel = v,
             "max_lift_fraction" => b.max_lift_fraction = v,
             "lift_gain" => b.lift_gain = v,
             "max_twist" => b.max_twist = v.to_radians(),
@@ -206,7 +221,10 @@ fn measure(
     let speed = sent
         .iter()
         .map(|c| {
-            c.windows(2).map(|w| f64::from((w[1] - w[0]).abs())).sum::<f64>() / (c.len().max(2) - 1) as f64
+            c.windows(2)
+                .map(|w| f64::from((w[1] - w[0]).abs()))
+                .sum::<f64>()
+                / (c.len().max(2) - 1) as f64
                 * fps
         })
         .sum::<f64>()
@@ -218,7 +236,11 @@ fn measure(
         (0..n)
             .map(|f| {
                 let a = body_angles(robot, trajectory.frame(f));
-                if side == 0 { a.left_leg.knee } else { a.right_leg.knee }
+                if side == 0 {
+                    a.left_leg.knee
+                } else {
+                    a.right_leg.knee
+                }
             })
             .collect()
     });
@@ -238,7 +260,10 @@ fn measure(
             -p.legs[0][2].z.min(p.legs[1][2].z)
         })
         .collect();
-    let dancer_pelvis: Vec<f32> = humans[..n].iter().map(|h| h.support.pelvis_over_floor).collect();
+    let dancer_pelvis: Vec<f32> = humans[..n]
+        .iter()
+        .map(|h| h.support.pelvis_over_floor)
+        .collect();
 
     let at_limit = robot
         .joints
@@ -247,11 +272,17 @@ fn measure(
         .map(|(j, c)| {
             let (lo, hi) = j.limits_radians();
             let near = 1f32.to_radians();
-            let share = c.iter().filter(|&&v| v - lo < near || hi - v < near).count() as f64
+            let share = c
+                .iter()
+                .filter(|&&v| v - lo < near || hi - v < near)
+                .count() as f64
                 / c.len().max(1) as f64;
             (100.0 * share, j.name.clone())
         })
-        .fold((0.0, String::new()), |best, x| if x.0 > best.0 { x } else { best });
+        .fold(
+            (0.0, String::new()),
+            |best, x| if x.0 > best.0 { x } else { best },
+        );
     Ok(Measure {
         std: std_sent,
         kept: [0, 1, 2].map(|i| 100.0 * std_sent[i] / std_own[i].max(1e-9)),
@@ -295,7 +326,18 @@ fn main() -> anyhow::Result<()> {
     );
     println!(
         "{:<12} {:<8} {:>6} {:>6} {:>6} {:>6} | {:>5} {:>5} {:>5} | {:>6} {:>6} | {:>6} joint",
-        "file", "legs", "arms°", "legs°", "head°", "°/s", "arms%", "legs%", "head%", "r knee", "r pel", "limit%"
+        "file",
+        "legs",
+        "arms°",
+        "legs°",
+        "head°",
+        "°/s",
+        "arms%",
+        "legs%",
+        "head%",
+        "r knee",
+        "r pel",
+        "limit%"
     );
     let modes = [LegMode::Stance, LegMode::Balance];
     let mut sums = vec![[0.0f64; 10]; modes.len()];
@@ -318,22 +360,45 @@ fn main() -> anyhow::Result<()> {
             .iter()
             .map(|p| HumanFrame::from_globals(&fk::forward(p)))
             .collect();
-        let stem = path.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+        let stem = path
+            .file_stem()
+            .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
         for (m, &mode) in modes.iter().enumerate() {
-            let path = record.as_ref().map(|d| d.join(format!("{stem}_{}.npz", format!("{mode:?}").to_lowercase())));
+            let path = record
+                .as_ref()
+                .map(|d| d.join(format!("{stem}_{}.npz", format!("{mode:?}").to_lowercase())));
             let r = measure(&robot, &humans, &motion, mode, balance, path.as_deref())?;
             println!(
                 "{:<12} {:<8} {:>6.1} {:>6.1} {:>6.1} {:>6.1} | {:>5.0} {:>5.0} {:>5.0} | {:>6.2} {:>6.2} | {:>6.1} {}",
                 stem,
                 format!("{mode:?}").to_lowercase(),
-                r.std[0], r.std[1], r.std[2], r.speed,
-                r.kept[0], r.kept[1], r.kept[2],
-                r.r_knee, r.r_pelvis, r.at_limit.0, r.at_limit.1
+                r.std[0],
+                r.std[1],
+                r.std[2],
+                r.speed,
+                r.kept[0],
+                r.kept[1],
+                r.kept[2],
+                r.r_knee,
+                r.r_pelvis,
+                r.at_limit.0,
+                r.at_limit.1
             );
             let s = &mut sums[m];
-            for (i, v) in [r.std[0], r.std[1], r.std[2], r.speed, r.kept[0], r.kept[1], r.kept[2], r.r_knee, r.r_pelvis, r.at_limit.0]
-                .into_iter()
-                .enumerate()
+            for (i, v) in [
+                r.std[0],
+                r.std[1],
+                r.std[2],
+                r.speed,
+                r.kept[0],
+                r.kept[1],
+                r.kept[2],
+                r.r_knee,
+                r.r_pelvis,
+                r.at_limit.0,
+            ]
+            .into_iter()
+            .enumerate()
             {
                 s[i] += v;
             }
@@ -349,9 +414,23 @@ fn main() -> anyhow::Result<()> {
             "{:<12} {:<8} {:>6.1} {:>6.1} {:>6.1} {:>6.1} | {:>5.0} {:>5.0} {:>5.0} | {:>6.2} {:>6.2} | {:>6.1}",
             "mean",
             format!("{mode:?}").to_lowercase(),
-            s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7], s[8], s[9]
+            s[0],
+            s[1],
+            s[2],
+            s[3],
+            s[4],
+            s[5],
+            s[6],
+            s[7],
+            s[8],
+            s[9]
         );
     }
-    println!("balance: lowest r knee {:.2}, lowest r pelvis {:.2} over {} files", worst_r[0], worst_r[1], files.len());
+    println!(
+        "balance: lowest r knee {:.2}, lowest r pelvis {:.2} over {} files",
+        worst_r[0],
+        worst_r[1],
+        files.len()
+    );
     Ok(())
 }

@@ -555,4 +555,49 @@ mod tests {
         );
         assert!((swayed.left_leg.ankle_roll + swayed.left_leg.hip_roll).abs() < 1e-5);
     }
+
+    #[test]
+    fn balance_puts_the_centre_of_mass_over_the_loaded_foot_with_soles_flat() {
+        let robot = op3();
+        let masses = robot.masses.unwrap();
+        let r = Retargeter::new(
+            &robot,
+            Options {
+                leg_mode: LegMode::Balance,
+                ..Options::default()
+            },
+        );
+        let mut human = HumanFrame::from_globals(&fk::forward(&Pose::standing()));
+        let reference = StanceReference {
+            standing_height: human.pelvis_height,
+            sway_centre: human.pelvis_sway,
+        };
+        let half = 0.5 * robot.kinematics.hip_width.0;
+        let most = half - BalanceLimits::default().com_margin;
+        for (weight_left, want) in [(0.5, 0.0), (1.0, most), (0.0, -most)] {
+            human.support.weight_left = weight_left;
+            let a = r.frame(&human, &reference);
+            // The centre of mass, in the floor frame: the pelvis sits above the feet's midpoint
+            // shifted by what puts the centre of mass on its target.
+            let p = robot_fk::points(&robot, &a);
+            let feet_mid = 0.5 * (p.legs[0][2] + p.legs[1][2]);
+            let com = balance::centre_of_mass(&robot, &masses, &a) - feet_mid;
+            assert!((com.y - want).abs() < 2e-3, "weight {weight_left}: {com}");
+            // Fore and aft the hips stay over the ankles, as in stance.
+            let hips_mid = 0.5 * (p.legs[0][0] + p.legs[1][0]);
+            assert!(
+                (hips_mid.x - feet_mid.x).abs() < 1e-3,
+                "{hips_mid} over {feet_mid}"
+            );
+            for (leg, side) in [(a.left_leg, Side::Left), (a.right_leg, Side::Right)] {
+                let sole = chains::foot_frame(&leg, side) * glam::Vec3::Z;
+                assert!(
+                    (sole - glam::Vec3::Z).length() < 1e-3,
+                    "{side:?} sole {sole}"
+                );
+            }
+            // The feet stay a hip width apart, on their spots.
+            assert!((p.legs[0][2].y - p.legs[1][2].y - 2.0 * half).abs() < 1e-3);
+        }
+    }
 }

@@ -33,14 +33,22 @@ pub fn recentre(col: &mut [f32], min: f32, max: f32, margin: f32, fps: f64) {
     }
     let half = (WINDOW_S * fps * 0.5).round().max(1.0) as usize;
     let centre = moving_mean(col, half);
-    let deviation: Vec<f32> = col.iter().zip(&centre).map(|(v, c)| (v - c) * (v - c)).collect();
+    let deviation: Vec<f32> = col
+        .iter()
+        .zip(&centre)
+        .map(|(v, c)| (v - c) * (v - c))
+        .collect();
     let spread = moving_mean(&deviation, half);
     let (lo, hi) = (min + margin, max - margin);
     let most = MAX_SWING_SHARE * (hi - lo).max(0.0);
     for ((v, &c), &s) in col.iter_mut().zip(&centre).zip(&spread) {
         let swing = (2.0 * s.max(0.0).sqrt()).min(most);
         let (low, high) = (lo + swing, hi - swing);
-        let kept = if low <= high { c.clamp(low, high) } else { 0.5 * (lo + hi) };
+        let kept = if low <= high {
+            c.clamp(low, high)
+        } else {
+            0.5 * (lo + hi)
+        };
         *v += kept - c;
     }
 }
@@ -59,9 +67,15 @@ mod tests {
     fn a_pose_past_the_limit_comes_back_with_its_motion() {
         let mut col = sine(2.2, 0.2, 600);
         recentre(&mut col, -1.9, 1.9, 0.1, 30.0);
-        let (lo, hi) = col.iter().fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+        let (lo, hi) = col
+            .iter()
+            .fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));
         assert!(hi <= 1.8 + 1e-3, "still past the limit: {hi}");
-        assert!(hi - lo > 0.38, "the motion around the pose is kept: {}", hi - lo);
+        assert!(
+            hi - lo > 0.38,
+            "the motion around the pose is kept: {}",
+            hi - lo
+        );
     }
 
     #[test]

@@ -78,9 +78,9 @@ pub mod calibrate;
 mod error;
 mod file;
 pub mod function;
-pub mod mass;
 pub mod limits;
 pub mod link;
+pub mod mass;
 mod shipped;
 mod validate;
 

@@ -224,7 +224,10 @@ pub(crate) fn validate(file: RobotFile, text: &str, origin: &str) -> Result<Robo
         }
     }
 
-    let power = file.power.as_ref().and_then(|p| check_power(&mut c, p, &joints));
+    let power = file
+        .power
+        .as_ref()
+        .and_then(|p| check_power(&mut c, p, &joints));
 
     match (protocol, baud, c.problems.is_empty()) {
         (Some(protocol), Some(baud), true) => Ok(Robot {
@@ -498,12 +501,18 @@ fn check_masses(c: &mut Collector<'_>, m: &super::file::MassSection) -> Option<M
         }
     }
     let com = m.torso_com_m.get_ref();
-    if com.len() != 3 || com.iter().any(|v| !(v.is_finite() && v.abs() <= MAX_SEGMENT_M)) {
+    if com.len() != 3
+        || com
+            .iter()
+            .any(|v| !(v.is_finite() && v.abs() <= MAX_SEGMENT_M))
+    {
         c.push(
             &m.torso_com_m,
             None,
             "mass.torso_com_m",
-            format!("{com:?} is not a point [x, y, z] in metres within {MAX_SEGMENT_M} of the pelvis"),
+            format!(
+                "{com:?} is not a point [x, y, z] in metres within {MAX_SEGMENT_M} of the pelvis"
+            ),
         );
     }
     (c.problems.len() == before).then(|| MassModel {
@@ -525,7 +534,11 @@ fn check_masses(c: &mut Collector<'_>, m: &super::file::MassSection) -> Option<M
 /// Highest supply voltage accepted; beyond it a value is surely not volts.
 const MAX_SUPPLY_V: f32 = 60.0;
 
-fn check_power(c: &mut Collector<'_>, p: &super::file::PowerSection, joints: &[Joint]) -> Option<Power> {
+fn check_power(
+    c: &mut Collector<'_>,
+    p: &super::file::PowerSection,
+    joints: &[Joint],
+) -> Option<Power> {
     let before = c.problems.len();
     let v = *p.supply_v.get_ref();
     if !(v.is_finite() && v > 0.0 && v <= MAX_SUPPLY_V) {

@@ -9,7 +9,7 @@ use glam::{Vec2, Vec3};
 /// the mean of the male and female tables).
 const SEGMENTS: [(usize, usize, f32, f32); 14] = [
     // (proximal joint, distal joint, mass fraction, centre from proximal)
-    (0, 12, 0.4346, 0.55), // trunk: pelvis to neck
+    (0, 12, 0.4346, 0.55),  // trunk: pelvis to neck
     (12, 15, 0.0694, 0.50), // head and neck
     (16, 18, 0.0271, 0.58), // left upper arm
     (17, 19, 0.0271, 0.58),

@@ -75,7 +75,14 @@ mod tests {
 
     #[test]
     fn out_of_reach_stretches_along_the_line() {
-        let leg = flat_foot_leg(Vec3::new(0.0, 0.0, -0.5), 0.0, Side::Left, THIGH, SHANK, 0.21);
+        let leg = flat_foot_leg(
+            Vec3::new(0.0, 0.0, -0.5),
+            0.0,
+            Side::Left,
+            THIGH,
+            SHANK,
+            0.21,
+        );
         let got = ankle_of(&leg, Side::Left);
         assert!((got - Vec3::new(0.0, 0.0, -0.21)).length() < 1e-4, "{got}");
     }

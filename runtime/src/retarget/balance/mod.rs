@@ -37,6 +37,14 @@ pub struct BalanceLimits {
     pub bounce_gain: f32,
     /// How far short of a foot's centre the centre of mass stops, metres.
     pub com_margin: f32,
+    /// How quickly the centre of mass follows the dancer's weight: natural frequency, rad/s.
+    pub com_omega: f32,
+    /// Its largest acceleration, m/s².
+    pub com_max_accel: f32,
+    /// How much of the centre of mass's fore-aft offset from the ankles the pelvis makes up
+    /// (0: the hips stay over the ankles, as in stance mode; 1: the centre of mass is put
+    /// over them).
+    pub fore_aft_gain: f32,
     /// Highest foot lift as a fraction of the robot's leg length.
     pub max_lift_fraction: f32,
     /// Robot lift per unit of dancer lift, both as fractions of leg length.
@@ -47,17 +55,22 @@ pub struct BalanceLimits {
     pub max_twist: f32,
 }
 
-/// The defaults come from `legs_report` and the physics check over the 61 dance-with-melody
-/// files (docs/results.md, "Balanced legs"): the most motion that kept every file upright.
+/// The defaults come from `legs_report --record` and the physics check over the 61
+/// dance-with-melody files (docs/results.md, "Balanced legs"): the fewest falls found while
+/// still shifting the weight. Foot lifts are off (`lift_gain` 0): every setting that lifted
+/// a foot fell in more files.
 impl Default for BalanceLimits {
     fn default() -> Self {
         BalanceLimits {
             knee_standing: 12f32.to_radians(),
             knee_deepest: 55f32.to_radians(),
             bounce_gain: 1.5,
-            com_margin: 0.008,
+            com_margin: 0.029,
+            com_omega: 6.0,
+            com_max_accel: 0.4,
+            fore_aft_gain: 0.0,
             max_lift_fraction: 0.15,
-            lift_gain: 1.5,
+            lift_gain: 0.0,
             twist_gain: 1.5,
             max_twist: 20f32.to_radians(),
         }
@@ -175,7 +188,7 @@ pub fn legs(
             }
         }
         let com = pelvis + turn * centre_of_mass(robot, masses, &angles);
-        pelvis.x -= com.x;
+        pelvis.x -= limits.fore_aft_gain * com.x;
         pelvis.y += plan.com_target_y - com.y;
     }
     (angles.left_leg, angles.right_leg)

@@ -1,15 +1,13 @@
 //! What balance mode carries from frame to frame: where the centre of mass and the feet
 //! have got to. The dancer's weight may change feet in a tenth of a second; the robot's
-//! centre of mass follows with a bounded acceleration (so that the zero-moment point stays
-//! within the sole: at a centre of mass 0.25 m up, 0.8 m/s² moves it 2 cm), a foot lifts
+//! centre of mass follows critically damped with a bounded acceleration (so that the
+//! zero-moment point stays within the sole: at a centre of mass 0.25 m up, 0.4 m/s² moves
+//! it 1 cm), a foot lifts
 //! only once the centre of mass is over the other foot, and the centre of mass leaves that
 //! foot only once the lifted foot is down again.
 
 use super::{BalanceLimits, BalancePlan};
 
-/// The centre of mass's tracking: natural frequency (rad/s) and largest acceleration (m/s²).
-const OMEGA: f32 = 9.0;
-const MAX_ACCEL: f32 = 0.8;
 /// How fast a foot rises or sets down, m/s.
 const LIFT_SPEED: f32 = 0.25;
 /// Below this a foot counts as down, metres.
@@ -51,12 +49,17 @@ impl BalanceState {
             Some(_) => most,
             None => wanted.com_target_y,
         };
-        let accel = (OMEGA * OMEGA * (target - self.com_y) - 2.0 * OMEGA * self.com_v)
-            .clamp(-MAX_ACCEL, MAX_ACCEL);
+        let (omega, most_accel) = (limits.com_omega, limits.com_max_accel);
+        let accel = (omega * omega * (target - self.com_y) - 2.0 * omega * self.com_v)
+            .clamp(-most_accel, most_accel);
         self.com_v += accel * self.dt;
         self.com_y = (self.com_y + self.com_v * self.dt).clamp(-most, most);
         // One foot at a time, the one the dancer lifts higher, and only over the other foot.
-        let pick = if wanted.lift[0] >= wanted.lift[1] { 0 } else { 1 };
+        let pick = if wanted.lift[0] >= wanted.lift[1] {
+            0
+        } else {
+            1
+        };
         for i in 0..2 {
             let stance_side = if i == 0 { -1.0 } else { 1.0 };
             let may = lifted.is_none_or(|l| l == i) && i == pick && over(stance_side, self.com_y);

@@ -475,7 +475,7 @@ fn check_masses(c: &mut Collector<'_>, m: &super::file::MassSection) -> Option<M
     let before = c.problems.len();
     for (key, value) in m.masses() {
         let v = *value.get_ref();
-        if !(v.is_finite() && v >= 0.0 && v <= MAX_SEGMENT_KG) {
+        if !(v.is_finite() && (0.0..=MAX_SEGMENT_KG).contains(&v)) {
             let shown = c.shown(value);
             c.push(
                 value,
@@ -485,7 +485,7 @@ fn check_masses(c: &mut Collector<'_>, m: &super::file::MassSection) -> Option<M
             );
         }
     }
-    if !(*m.torso_kg.get_ref() > 0.0) {
+    if *m.torso_kg.get_ref() <= 0.0 {
         c.push(&m.torso_kg, None, "mass.torso_kg", "must be above 0".into());
     }
     for (key, value) in m.fractions() {

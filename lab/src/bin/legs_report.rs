@@ -123,6 +123,25 @@ fn write_recording(
     Ok(())
 }
 
+/// One table row: file, mode and [`Measure::values`].
+fn row(file: &str, mode: LegMode, v: &[f64; 10]) -> String {
+    format!(
+        "{:<12} {:<8} {:>6.1} {:>6.1} {:>6.1} {:>6.1} | {:>5.0} {:>5.0} {:>5.0} | {:>6.2} {:>6.2} | {:>6.1}",
+        file,
+        format!("{mode:?}").to_lowercase(),
+        v[0],
+        v[1],
+        v[2],
+        v[3],
+        v[4],
+        v[5],
+        v[6],
+        v[7],
+        v[8],
+        v[9]
+    )
+}
+
 struct Measure {
     std: [f64; 3],
     kept: [f64; 3],
@@ -130,6 +149,24 @@ struct Measure {
     r_knee: f64,
     r_pelvis: f64,
     at_limit: (f64, String),
+}
+
+impl Measure {
+    /// The figures a row shows and the mean row averages, in column order.
+    fn values(&self) -> [f64; 10] {
+        [
+            self.std[0],
+            self.std[1],
+            self.std[2],
+            self.speed,
+            self.kept[0],
+            self.kept[1],
+            self.kept[2],
+            self.r_knee,
+            self.r_pelvis,
+            self.at_limit.0,
+        ]
+    }
 }
 
 /// Per-servo columns (radians) of `robot` for every frame.
@@ -368,39 +405,10 @@ fn main() -> anyhow::Result<()> {
                 .as_ref()
                 .map(|d| d.join(format!("{stem}_{}.npz", format!("{mode:?}").to_lowercase())));
             let r = measure(&robot, &humans, &motion, mode, balance, path.as_deref())?;
-            println!(
-                "{:<12} {:<8} {:>6.1} {:>6.1} {:>6.1} {:>6.1} | {:>5.0} {:>5.0} {:>5.0} | {:>6.2} {:>6.2} | {:>6.1} {}",
-                stem,
-                format!("{mode:?}").to_lowercase(),
-                r.std[0],
-                r.std[1],
-                r.std[2],
-                r.speed,
-                r.kept[0],
-                r.kept[1],
-                r.kept[2],
-                r.r_knee,
-                r.r_pelvis,
-                r.at_limit.0,
-                r.at_limit.1
-            );
-            let s = &mut sums[m];
-            for (i, v) in [
-                r.std[0],
-                r.std[1],
-                r.std[2],
-                r.speed,
-                r.kept[0],
-                r.kept[1],
-                r.kept[2],
-                r.r_knee,
-                r.r_pelvis,
-                r.at_limit.0,
-            ]
-            .into_iter()
-            .enumerate()
-            {
-                s[i] += v;
+            let values = r.values();
+            println!("{} {}", row(&stem, mode, &values), r.at_limit.1);
+            for (sum, v) in sums[m].iter_mut().zip(values) {
+                *sum += v;
             }
             if mode == LegMode::Balance {
                 worst_r = [worst_r[0].min(r.r_knee), worst_r[1].min(r.r_pelvis)];
@@ -409,22 +417,7 @@ fn main() -> anyhow::Result<()> {
     }
     let n = files.len().max(1) as f64;
     for (m, mode) in modes.iter().enumerate() {
-        let s = sums[m].map(|v| v / n);
-        println!(
-            "{:<12} {:<8} {:>6.1} {:>6.1} {:>6.1} {:>6.1} | {:>5.0} {:>5.0} {:>5.0} | {:>6.2} {:>6.2} | {:>6.1}",
-            "mean",
-            format!("{mode:?}").to_lowercase(),
-            s[0],
-            s[1],
-            s[2],
-            s[3],
-            s[4],
-            s[5],
-            s[6],
-            s[7],
-            s[8],
-            s[9]
-        );
+        println!("{}", row("mean", *mode, &sums[m].map(|v| v / n)));
     }
     println!(
         "balance: lowest r knee {:.2}, lowest r pelvis {:.2} over {} files",

@@ -172,8 +172,14 @@ pub fn level_foot(leg: &mut Leg) {
     leg.ankle_roll = -leg.hip_roll;
 }
 
+/// Hip-to-ankle distance of a leg of `thigh` and `shank` with the knee bent by `knee`
+/// (radians).
+pub fn leg_span(thigh: f32, shank: f32, knee: f32) -> f32 {
+    (thigh * thigh + shank * shank + 2.0 * thigh * shank * knee.cos()).sqrt()
+}
+
 /// 0 below `lo`, 1 above `hi`, smooth in between.
-fn smooth_weight(x: f32, lo: f32, hi: f32) -> f32 {
+pub(crate) fn smooth_weight(x: f32, lo: f32, hi: f32) -> f32 {
     let t = ((x - lo) / (hi - lo)).clamp(0.0, 1.0);
     t * t * (3.0 - 2.0 * t)
 }

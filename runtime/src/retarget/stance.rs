@@ -3,7 +3,7 @@
 //! inside a range that keeps the pelvis over the feet.
 
 use super::angles::Leg;
-use super::chains::{Side, level_foot, solve_leg};
+use super::chains::{Side, leg_span, level_foot, solve_leg};
 use super::human::HumanFrame;
 use glam::Vec3;
 use std::collections::VecDeque;
@@ -113,11 +113,6 @@ fn percentile(values: impl IntoIterator<Item = f32>, q: f32) -> Option<f32> {
     finite.sort_by(f32::total_cmp);
     let i = ((finite.len() - 1) as f32 * q).round() as usize;
     Some(finite[i])
-}
-
-/// Hip-to-ankle distance with the knee bent by `knee` (radians).
-fn leg_span(thigh: f32, shank: f32, knee: f32) -> f32 {
-    (thigh * thigh + shank * shank + 2.0 * thigh * shank * knee.cos()).sqrt()
 }
 
 /// Both stance legs (left, right) for one frame of the dancer.

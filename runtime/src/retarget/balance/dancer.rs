@@ -1,6 +1,7 @@
 //! What the dancer's legs carry: how their weight is shared between the feet, how high each
 //! foot is lifted, and how far the pelvis turns over the feet, read from one pose.
 
+use super::super::chains::smooth_weight;
 use crate::motion::fk::Globals;
 use glam::{Vec2, Vec3};
 
@@ -49,17 +50,6 @@ pub struct Support {
     pub twist: f32,
 }
 
-impl Default for Support {
-    fn default() -> Self {
-        Support {
-            weight_left: 0.5,
-            lift: [0.0; 2],
-            pelvis_over_floor: 0.9,
-            twist: 0.0,
-        }
-    }
-}
-
 /// The dancer's centre of mass, world frame, metres.
 pub fn centre_of_mass(g: &Globals) -> Vec3 {
     let p = &g.positions;
@@ -67,11 +57,6 @@ pub fn centre_of_mass(g: &Globals) -> Vec3 {
         .iter()
         .map(|&(a, b, share, at)| share * p[a].lerp(p[b], at))
         .sum()
-}
-
-fn smoothstep(x: f32, lo: f32, hi: f32) -> f32 {
-    let t = ((x - lo) / (hi - lo)).clamp(0.0, 1.0);
-    t * t * (3.0 - 2.0 * t)
 }
 
 fn flat(v: Vec3) -> Vec2 {
@@ -92,7 +77,7 @@ pub fn support(g: &Globals, foot_yaw: [f32; 2]) -> Support {
     };
     let lift = [(left.z - right.z).max(0.0), (right.z - left.z).max(0.0)];
     // A lifted foot carries nothing.
-    let [up_left, up_right] = lift.map(|l| smoothstep(l, LIFT_FROM_M, LIFT_FULL_M));
+    let [up_left, up_right] = lift.map(|l| smooth_weight(l, LIFT_FROM_M, LIFT_FULL_M));
     let weight_left = shared * (1.0 - up_left) * (1.0 - up_right) + up_right * (1.0 - up_left);
     Support {
         weight_left: weight_left.clamp(0.0, 1.0),

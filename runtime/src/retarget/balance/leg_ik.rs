@@ -5,11 +5,6 @@ use super::super::angles::Leg;
 use super::super::chains::{Side, level_foot, solve_leg};
 use glam::{Mat3, Vec3};
 
-/// Hip-to-ankle distance with the knee bent by `knee` (radians).
-pub fn leg_span(thigh: f32, shank: f32, knee: f32) -> f32 {
-    (thigh * thigh + shank * shank + 2.0 * thigh * shank * knee.cos()).sqrt()
-}
-
 /// Leg angles that put the ankle at `ankle` (from the hip joint, pelvis frame, metres), the
 /// foot turned `foot_yaw` (radians, + left, pelvis frame) and its sole parallel to the
 /// pelvis's floor plane. Hip yaw turns the foot; hip roll and pitch point the leg; the knee

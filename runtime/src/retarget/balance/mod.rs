@@ -17,13 +17,13 @@ pub mod leg_ik;
 pub mod state;
 
 use super::angles::{BodyAngles, Leg};
-use super::chains::Side;
+use super::chains::{Side, leg_span, smooth_weight};
 use super::human::HumanFrame;
 use super::robot_fk;
 use super::stance::StanceReference;
 use crate::robot::{MassModel, Robot};
 use glam::{Mat3, Vec3};
-use leg_ik::{flat_foot_leg, leg_span};
+use leg_ik::flat_foot_leg;
 pub use state::BalanceState;
 
 /// How far balance mode may bend, shift and lift, and how strongly it follows the dancer.
@@ -81,11 +81,6 @@ impl Default for BalanceLimits {
 /// it by the miss, which the legs' share of the mass shrinks geometrically.
 const PLACEMENTS: usize = 5;
 
-fn smoothstep(x: f32, lo: f32, hi: f32) -> f32 {
-    let t = ((x - lo) / (hi - lo)).clamp(0.0, 1.0);
-    t * t * (3.0 - 2.0 * t)
-}
-
 /// The robot's plan for one frame: in the floor frame (x forward, y left, z up; the feet's
 /// standing spots at y = ±hip width / 2, z = 0 at the ankles' standing height).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -128,7 +123,7 @@ pub fn plan(
         // The foot lifts only as far as the centre of mass has reached the other foot.
         let from_other = (com_target_y + side.sign() * half).abs();
         let carried = 1.0
-            - smoothstep(
+            - smooth_weight(
                 from_other,
                 limits.com_margin + 0.002,
                 limits.com_margin + 0.012,
@@ -158,23 +153,22 @@ pub fn legs(
     let max_reach = leg_span(thigh, shank, limits.knee_standing);
     let turn = Mat3::from_rotation_z(plan.twist);
     let sides = [Side::Left, Side::Right];
+    let hip = |pelvis: Vec3, side: Side| pelvis + turn * Vec3::new(0.0, side.sign() * half, 0.0);
+    let spot = |i: usize, side: Side| Vec3::new(0.0, side.sign() * half, plan.lift[i]);
     let mut pelvis = Vec3::new(0.0, plan.com_target_y, plan.height);
     let mut angles = *upper;
     for _ in 0..PLACEMENTS {
         pelvis.z = plan.height;
         for (i, side) in sides.into_iter().enumerate() {
-            let hip = pelvis + turn * Vec3::new(0.0, side.sign() * half, 0.0);
-            let spot = Vec3::new(0.0, side.sign() * half, plan.lift[i]);
             // A hip shifted off its spot lowers so that the leg still reaches the floor.
+            let (hip, spot) = (hip(pelvis, side), spot(i, side));
             let across = (spot - hip).truncate().length();
             let highest = spot.z + (max_reach * max_reach - across * across).max(0.0).sqrt();
             pelvis.z = pelvis.z.min(highest);
         }
         for (i, side) in sides.into_iter().enumerate() {
-            let hip = pelvis + turn * Vec3::new(0.0, side.sign() * half, 0.0);
-            let spot = Vec3::new(0.0, side.sign() * half, plan.lift[i]);
             let leg = flat_foot_leg(
-                turn.transpose() * (spot - hip),
+                turn.transpose() * (spot(i, side) - hip(pelvis, side)),
                 -plan.twist,
                 side,
                 thigh,
